@@ -1,0 +1,39 @@
+# rfggd: every target creates the virtual environment and installs what it needs.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: setup run test test-all lint bench reproduce clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip setuptools wheel
+	$(BIN)/python -m pip install torch==2.13.0
+	$(BIN)/python -m pip install -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/rfggd run configs/car.yaml
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -x
+
+test-all: $(STAMP)
+	$(BIN)/python -m pytest -q -m "slow or not slow"
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+bench: $(STAMP)
+	$(BIN)/python -m bench
+
+reproduce: $(STAMP)
+	$(BIN)/rfggd sweep configs/car.yaml --out results/car_sweep --overwrite
+	$(BIN)/rfggd run configs/car.yaml --out results/car_run --overwrite
+
+clean:
+	rm -rf $(VENV) .pytest_cache

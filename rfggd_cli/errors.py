@@ -1,0 +1,31 @@
+"""Project exceptions: the library raises, the CLI reports.
+
+Infeasibility of a QP inside a rollout or a sweep is a *result* (recorded per step or cell), not
+an exception; `InfeasibleQP` is only raised where a caller explicitly asked for a solution.
+"""
+
+from __future__ import annotations
+
+
+class RfggdError(Exception):
+    """Base class of every error rfggd raises on purpose."""
+
+
+class ConfigError(RfggdError):
+    """Bad user input (config file, ``--set`` override, CLI option, output path).
+
+    ``problems`` holds one line per problem, each ``dotted.key.path: message`` (or
+    ``path/to/file: message``), so the CLI can print them and exit with code 2.
+    """
+
+    def __init__(self, problems: list[str] | str) -> None:
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+class SolverError(RfggdError):
+    """A numerical failure that neither the fast solver nor the Clarabel fallback resolved."""
+
+
+class InfeasibleQP(RfggdError):
+    """Raised only by APIs that must return a solution (never inside rollouts or sweeps)."""

@@ -1,0 +1,149 @@
+r"""Implicit differentiation of the QP solution through its KKT conditions (OptNet, Amos & Kolter 2017).
+
+At a solution z* with multipliers λ* and active set A = {i : λ*_i > τ}, the KKT conditions
+
+    P z + q + G_Aᵀ λ_A = 0,      G_A z − h_A = 0,      λ_I = 0  (I = inactive)
+
+define z*(P, q, G, h) implicitly. Differentiating gives one symmetric linear system of size n + p
+
+    K [dz; dλ] = −[dP z + dq + dGᵀλ;  (dG z − dh)_A;  0_I],
+    K = [[P, G_Aᵀ, 0], [G_A, 0, 0], [0, 0, I_I]],
+
+which serves both directions:
+
+* reverse mode (``vjp``): for an upstream gradient v = ∂L/∂z, solve K w = [v; 0] and read off
+  ∂L/∂q = −w_z, ∂L/∂P = −½(w_z zᵀ + z w_zᵀ), ∂L/∂G = −(λ w_zᵀ + w_λ zᵀ), ∂L/∂h = w_λ
+  (rows of inactive constraints are zero);
+* forward mode (``jvp``): the tangent dz for given tangents of the data.
+
+One-sided conventions (documented choices, tested in ``tests/qp/test_kkt.py``)
+--------------------------------------------------------------------------
+* **Weakly active constraint** (margin 0, λ_i = 0: strict complementarity fails). The solution map
+  has a kink there. We use A = {λ_i > τ}, i.e. such a constraint is treated as *inactive*. The
+  result is the one-sided derivative for perturbations that move the constraint's margin in the
+  non-binding direction (the constraint leaves the active set), which is exact on that side.
+* **Degenerate LP vertex** (more than n constraints with zero margin). The multipliers are carried
+  by a linearly independent basis (the Goldfarb-Idnani working set), and only those constraints
+  with λ_i > τ enter A; the derivative is that of the vertex defined by this basis, the one-sided
+  derivative for perturbations that keep the other zero-margin constraints slack.
+* **Singular K** (a non-unique solution, e.g. an LP optimum on a whole edge). The system is solved
+  in the least-squares sense (minimum-norm derivative); no exception is raised.
+
+τ = 1e-9 · max(1, ‖λ‖_∞) per problem. All arrays are NumPy float64, batched along the first axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def active_set(lam: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Active mask A = {λ_i > τ}, τ = tol · max(1, ‖λ‖_∞); lam: (B, p) -> bool (B, p)."""
+    lam = np.nan_to_num(lam, nan=0.0)
+    scale = np.maximum(1.0, np.abs(lam).max(axis=1, keepdims=True)) if lam.size else 1.0
+    return lam > tol * scale
+
+
+def kkt_matrix(P: np.ndarray, G: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """K of the module docstring; P (B,n,n), G (B,p,n), active (B,p) -> (B, n+p, n+p)."""
+    B, n, _ = P.shape
+    p = G.shape[1]
+    K = np.zeros((B, n + p, n + p))
+    K[:, :n, :n] = 0.5 * (P + np.swapaxes(P, 1, 2))
+    Ga = np.where(active[:, :, None], G, 0.0)
+    K[:, n:, :n] = Ga
+    K[:, :n, n:] = np.swapaxes(Ga, 1, 2)
+    idx = np.arange(p)
+    K[:, n + idx, n + idx] = np.where(active, 0.0, 1.0)
+    return K
+
+
+def solve_kkt(K: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Batched solve of K x = rhs, (B,m,m) and (B,m) or (B,m,k); least squares where singular."""
+    vec = rhs.ndim == 2
+    R = rhs[..., None] if vec else rhs
+    try:
+        X = np.linalg.solve(K, R)
+        bad = ~np.isfinite(X).all(axis=(1, 2))
+        cond_bad = np.zeros(K.shape[0], dtype=bool)
+    except np.linalg.LinAlgError:
+        X = np.empty_like(R)
+        bad = np.ones(K.shape[0], dtype=bool)
+        cond_bad = bad
+    if not bad.all():
+        # guard against near-singular systems: the residual must be small
+        res = np.abs(np.einsum("bij,bjk->bik", K, X) - R).max(axis=(1, 2))
+        scale = 1.0 + np.abs(R).max(axis=(1, 2)) + np.abs(K).max(axis=(1, 2)) * np.abs(X).max(
+            axis=(1, 2)
+        )
+        cond_bad = ~(res <= 1e-8 * scale)
+    bad = bad | cond_bad
+    for b in np.flatnonzero(bad):
+        X[b] = np.linalg.lstsq(K[b], R[b], rcond=None)[0]
+    return X[..., 0] if vec else X
+
+
+def vjp(
+    P: np.ndarray,
+    G: np.ndarray,
+    z: np.ndarray,
+    lam: np.ndarray,
+    active: np.ndarray,
+    v: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Gradients (dP, dq, dG, dh) of L with ∂L/∂z = v (B, n); problems with NaN z get zeros."""
+    B, n = z.shape
+    p = G.shape[1]
+    ok = np.isfinite(z).all(axis=1)
+    zz = np.where(ok[:, None], z, 0.0)
+    ll = np.where(ok[:, None], np.nan_to_num(lam), 0.0)
+    vv = np.where(ok[:, None], v, 0.0)
+    K = kkt_matrix(P, G, active)
+    rhs = np.concatenate([vv, np.zeros((B, p))], axis=1)
+    w = solve_kkt(K, rhs)
+    wz, wl = w[:, :n], np.where(active, w[:, n:], 0.0)
+    dq = -wz
+    outer = wz[:, :, None] * zz[:, None, :]
+    dP = -0.5 * (outer + np.swapaxes(outer, 1, 2))
+    lam_a = np.where(active, ll, 0.0)
+    dG = -(lam_a[:, :, None] * wz[:, None, :] + wl[:, :, None] * zz[:, None, :])
+    dh = wl
+    return dP, dq, dG, dh
+
+
+def jvp(
+    P: np.ndarray,
+    G: np.ndarray,
+    z: np.ndarray,
+    lam: np.ndarray,
+    active: np.ndarray,
+    dP: np.ndarray | None,
+    dq: np.ndarray | None,
+    dG: np.ndarray | None,
+    dh: np.ndarray | None,
+) -> np.ndarray:
+    """Tangent dz for data tangents with a trailing tangent axis k.
+
+    Shapes: dP (B,n,n,k), dq (B,n,k), dG (B,p,n,k), dh (B,p,k); any may be None (zero).
+    Returns dz (B, n, k). This is the forward-mode sensitivity used by the rollout graph.
+    """
+    B, n = z.shape
+    p = G.shape[1]
+    k = next(t.shape[-1] for t in (dq, dh, dG, dP) if t is not None)
+    r_top = np.zeros((B, n, k))
+    r_bot = np.zeros((B, p, k))
+    if dP is not None:
+        dPs = 0.5 * (dP + np.swapaxes(dP, 1, 2))
+        r_top += np.einsum("bijk,bj->bik", dPs, z)
+    if dq is not None:
+        r_top += dq
+    lam_a = np.where(active, lam, 0.0)
+    if dG is not None:
+        r_top += np.einsum("bjik,bj->bik", dG, lam_a)
+        r_bot += np.einsum("bjik,bi->bjk", dG, z)
+    if dh is not None:
+        r_bot -= dh
+    r_bot = np.where(active[:, :, None], r_bot, 0.0)
+    K = kkt_matrix(P, G, active)
+    sol = solve_kkt(K, -np.concatenate([r_top, r_bot], axis=1))
+    return sol[:, :n, :]

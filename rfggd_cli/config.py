@@ -105,19 +105,23 @@ class AxisSpec(_Model):
         if self.values is not None:
             if ranged:
                 given = ", ".join(f"`{name}`" for name in ranged)
-                raise ValueError(f"give either `values` or `start`, `stop`, `num`, got both "
-                                 f"`values` and {given}")
+                raise ValueError(
+                    f"give either `values` or `start`, `stop`, `num`, got both `values` and {given}"
+                )
             if self.scale != "linear":
                 raise ValueError("`scale` applies to `start`, `stop`, `num`, not to `values`")
             return self
         missing = [f"`{name}`" for name in ("start", "stop", "num") if name not in ranged]
         if missing:
-            raise ValueError(f"missing {', '.join(missing)} (give `start`, `stop` and `num`, "
-                             "or `values`)")
+            raise ValueError(
+                f"missing {', '.join(missing)} (give `start`, `stop` and `num`, or `values`)"
+            )
         assert self.start is not None and self.stop is not None
         if self.scale == "log" and (self.start <= 0 or self.stop <= 0):
-            raise ValueError(f"scale: log needs start > 0 and stop > 0, got start = "
-                             f"{self.start:g}, stop = {self.stop:g}")
+            raise ValueError(
+                f"scale: log needs start > 0 and stop > 0, got start = "
+                f"{self.start:g}, stop = {self.stop:g}"
+            )
         if not math.isfinite(self.stop - self.start):
             raise ValueError("the span stop - start is too large to be represented")
         return self
@@ -136,7 +140,9 @@ class AxisSpec(_Model):
             return [float(v) for v in spacing(self.start, self.stop, self.num)]
 
 
-_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ucx|ws|wss)://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+):\d{1,5}$")
+_ADDRESS = re.compile(
+    r"^(?:(?:tcp|tls|ucx|ws|wss)://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+):\d{1,5}$"
+)
 
 
 class SweepConfig(_Model):
@@ -152,15 +158,18 @@ class SweepConfig(_Model):
     @classmethod
     def _check_scheduler(cls, value: str | None) -> str | None:
         if value is not None and not _ADDRESS.match(value):
-            raise ValueError(f"expected a Dask scheduler address like tcp://host:8786, "
-                             f"got {value!r}")
+            raise ValueError(
+                f"expected a Dask scheduler address like tcp://host:8786, got {value!r}"
+            )
         return value
 
     @model_validator(mode="after")
     def _check_grid(self) -> SweepConfig:
         if self.scheduler is not None and self.workers is not None:
-            raise ValueError("give `scheduler` (an existing Dask cluster) or `workers` (a local "
-                             "cluster of that many processes), not both")
+            raise ValueError(
+                "give `scheduler` (an existing Dask cluster) or `workers` (a local "
+                "cluster of that many processes), not both"
+            )
         n_cells = self.n_cells()
         if n_cells > self.max_cells:
             shape = " x ".join(str(n) for n in self.grid_shape())
@@ -230,8 +239,10 @@ class CarConfig(_Model):
     @classmethod
     def _check_c(cls, value: float) -> float:
         if value >= 1:
-            raise ValueError(f"must be < 1 (the front vehicle is slower than the rear one, "
-                             f"whose speed is 1), got {value:g}")
+            raise ValueError(
+                f"must be < 1 (the front vehicle is slower than the rear one, "
+                f"whose speed is 1), got {value:g}"
+            )
         return value
 
 
@@ -266,8 +277,9 @@ class LeaderFollowerConfig(_Model):
     @model_validator(mode="after")
     def _check_range(self) -> LeaderFollowerConfig:
         if not self.s_min < self.s_max:
-            raise ValueError(f"expected s_min < s_max, got s_min = {self.s_min:g}, "
-                             f"s_max = {self.s_max:g}")
+            raise ValueError(
+                f"expected s_min < s_max, got s_min = {self.s_min:g}, s_max = {self.s_max:g}"
+            )
         return self
 
 
@@ -313,22 +325,26 @@ def register_scenario_schema(schema: ScenarioSchema, *, replace: bool = False) -
     SCENARIO_SCHEMAS[schema.name] = schema
 
 
-register_scenario_schema(ScenarioSchema(
-    name="car",
-    description="1-D car between a rear and a slower front vehicle (paper Ex. 2): max u s.t. "
-    "two CBFs",
-    block=CarConfig,
-    params={"a": 3.0, "b": 1.0},
-    rate_params=("a", "b"),
-))
-register_scenario_schema(ScenarioSchema(
-    name="leader_follower",
-    description="unicycle follower keeping a leader in its field of view and range (paper "
-    "Ex. 1)",
-    block=LeaderFollowerConfig,
-    params={"k": 0.1, "alpha1": 0.15, "alpha2": 0.15, "alpha3": 0.15},
-    rate_params=("k", "alpha1", "alpha2", "alpha3"),
-))
+register_scenario_schema(
+    ScenarioSchema(
+        name="car",
+        description="1-D car between a rear and a slower front vehicle (paper Ex. 2): max u s.t. "
+        "two CBFs",
+        block=CarConfig,
+        params={"a": 3.0, "b": 1.0},
+        rate_params=("a", "b"),
+    )
+)
+register_scenario_schema(
+    ScenarioSchema(
+        name="leader_follower",
+        description="unicycle follower keeping a leader in its field of view and range (paper "
+        "Ex. 1)",
+        block=LeaderFollowerConfig,
+        params={"k": 0.1, "alpha1": 0.15, "alpha2": 0.15, "alpha3": 0.15},
+        rate_params=("k", "alpha1", "alpha2", "alpha3"),
+    )
+)
 
 
 # --------------------------------------------------------------------------------------------
@@ -386,15 +402,22 @@ def _scenario_problems(
     schema = SCENARIO_SCHEMAS.get(scenario)
     if schema is None:
         known = ", ".join(SCENARIO_SCHEMAS)
-        return [f"scenario: unknown scenario {scenario!r}{_suggest(scenario, SCENARIO_SCHEMAS)}"
-                f"; known scenarios: {known}"]
-    problems = [f"{name}: block for scenario `{name}`, but scenario is `{scenario}`"
-                for name in blocks if name != scenario and name in SCENARIO_SCHEMAS]
+        return [
+            f"scenario: unknown scenario {scenario!r}{_suggest(scenario, SCENARIO_SCHEMAS)}"
+            f"; known scenarios: {known}"
+        ]
+    problems = [
+        f"{name}: block for scenario `{name}`, but scenario is `{scenario}`"
+        for name in blocks
+        if name != scenario and name in SCENARIO_SCHEMAS
+    ]
     expected = ", ".join(schema.params)
     for name in param_names:
         if name not in schema.params:
-            problems.append(f"controller.params.{name}: not a parameter of scenario {scenario} "
-                            f"(expected {expected}){_suggest(name, schema.params)}")
+            problems.append(
+                f"controller.params.{name}: not a parameter of scenario {scenario} "
+                f"(expected {expected}){_suggest(name, schema.params)}"
+            )
     return problems
 
 
@@ -414,8 +437,9 @@ def _rate_problems(params: Mapping[str, float], rates: Iterable[str], dt: float)
 def _resolve_scenario(config: ExperimentConfig) -> list[str]:
     """Check the scenario fields; fill the block and missing parameters with defaults."""
     fields = type(config).model_fields
-    present = [name for name in fields if name in SCENARIO_SCHEMAS
-               and getattr(config, name) is not None]
+    present = [
+        name for name in fields if name in SCENARIO_SCHEMAS and getattr(config, name) is not None
+    ]
     problems = _scenario_problems(config.scenario, present, config.controller.params)
     if problems:
         return problems
@@ -423,8 +447,9 @@ def _resolve_scenario(config: ExperimentConfig) -> list[str]:
     if schema.name in fields and getattr(config, schema.name) is None:
         setattr(config, schema.name, schema.block())
     given = config.controller.params
-    config.controller.params = {name: float(given.get(name, default))
-                                for name, default in schema.params.items()}
+    config.controller.params = {
+        name: float(given.get(name, default)) for name, default in schema.params.items()
+    }
     return _rate_problems(config.controller.params, schema.rate_params, config.dt)
 
 
@@ -456,8 +481,11 @@ def _numeric_paths(node: Any, prefix: str = "") -> list[str]:
     else:
         is_number = isinstance(node, int | float) and not isinstance(node, bool)
         return [prefix] if is_number and prefix else []
-    return [path for key, child in items
-            for path in _numeric_paths(child, f"{prefix}.{key}" if prefix else str(key))]
+    return [
+        path
+        for key, child in items
+        for path in _numeric_paths(child, f"{prefix}.{key}" if prefix else str(key))
+    ]
 
 
 def _lookup(tree: Any, path: PathKey) -> Any:
@@ -484,8 +512,14 @@ def _resolve_axis(name: str, schema: ScenarioSchema, base: dict[str, Any]) -> Pa
         elif isinstance(node, Mapping) and part in node:
             path.append(part)
         else:
-            known = [*schema.params, *(p for p in _numeric_paths(base) if p.split(".")[0]
-                                       not in ("controller", "sweep"))]
+            known = [
+                *schema.params,
+                *(
+                    p
+                    for p in _numeric_paths(base)
+                    if p.split(".")[0] not in ("controller", "sweep")
+                ),
+            ]
             raise ConfigError(
                 f"{where}: neither a parameter of scenario {schema.name} "
                 f"({', '.join(schema.params)}) nor a numeric config path{_suggest(name, known)}"
@@ -502,8 +536,10 @@ def _coerce_point(name: str, current: Any, points: Sequence[float]) -> list[floa
         return list(points)
     bad = [p for p in points if not float(p).is_integer()]
     if bad:
-        raise ConfigError(f"sweep.axes.{name}: the field takes integers, but the axis has "
-                          f"non-integer points (e.g. {bad[0]:g})")
+        raise ConfigError(
+            f"sweep.axes.{name}: the field takes integers, but the axis has "
+            f"non-integer points (e.g. {bad[0]:g})"
+        )
     return [int(p) for p in points]
 
 
@@ -547,8 +583,10 @@ def _sweep_problems(config: ExperimentConfig) -> list[str]:
         ends = sorted({min(points), max(points)})
         extremes[name] = (path, ends)
         for value in ends:
-            problems.extend(f"sweep.axes.{name}: point {value:g} gives {p}"
-                            for p in _cell_problems(_with_value(base, path, value)))
+            problems.extend(
+                f"sweep.axes.{name}: point {value:g} gives {p}"
+                for p in _cell_problems(_with_value(base, path, value))
+            )
     if not problems and 2 <= len(extremes) <= _CORNER_AXES_MAX:
         problems = _corner_problems(base, extremes)
     return problems
@@ -607,10 +645,21 @@ _EXPECTED = {
     "tuple_type": "expected a list",
     "invalid_key": "keys must be strings",
 }
-_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
-           "less_than_equal": "<="}
-_KINDS = {bool: "boolean", int: "integer", float: "number", str: "string", list: "list",
-          dict: "mapping", type(None): "null"}
+_BOUNDS = {
+    "greater_than": ">",
+    "greater_than_equal": ">=",
+    "less_than": "<",
+    "less_than_equal": "<=",
+}
+_KINDS = {
+    bool: "boolean",
+    int: "integer",
+    float: "number",
+    str: "string",
+    list: "list",
+    dict: "mapping",
+    type(None): "null",
+}
 
 
 def _describe(value: Any) -> str:
@@ -683,20 +732,28 @@ def _error_message(error: Mapping[str, Any]) -> str:
         return f"must be a finite number, got {_describe(value)}"
     if kind in _BOUNDS:
         bound = next(iter(ctx.values()), "?")
-        return f"must be {_BOUNDS[kind]} {bound}, got {_describe(value)}"
+        shown = f"{bound:g}" if isinstance(bound, float) else str(bound)
+        return f"must be {_BOUNDS[kind]} {shown}, got {_describe(value)}"
     if kind == "literal_error":
         return f"expected {ctx.get('expected', '?')}, got {_describe(value)}"
-    if kind in ("too_short", "too_long"):
-        return msg
+    if kind == "too_short" and "min_length" in ctx:
+        return f"expected at least {ctx['min_length']} item(s), got {ctx.get('actual_length')}"
+    if kind == "too_long" and "max_length" in ctx:
+        return f"expected at most {ctx['max_length']} item(s), got {ctx.get('actual_length')}"
     return f"{_EXPECTED.get(kind, msg)}, got {_describe(value)}"
 
 
 def validation_problems(exc: ValidationError) -> list[str]:
     """A pydantic ValidationError as ``dotted.key.path: message`` lines."""
-    lines = []
+    lines: list[str] = []
     for error in exc.errors(include_url=False):
-        loc = [str(key) for key in error["loc"] if key != "[key]"]
-        lines.append(f"{'.'.join(loc) or '<top level>'}: {_error_message(error)}")
+        loc = [key for key in error["loc"] if key != "[key]"]
+        message = _error_message(error)
+        if error["type"] == "missing" and loc and isinstance(loc[-1], int):
+            loc, message = loc[:-1], f"too few items, got {_describe(error.get('input'))}"
+        line = f"{'.'.join(str(key) for key in loc) or '<top level>'}: {message}"
+        if line not in lines:
+            lines.append(line)
     return lines
 
 
@@ -717,8 +774,11 @@ class _Loader(yaml.SafeLoader):
                 key = self.construct_object(key_node)
                 if key in seen:
                     raise yaml.constructor.ConstructorError(
-                        "while constructing a mapping", node.start_mark,
-                        f"found duplicate key {key!r}", key_node.start_mark)
+                        "while constructing a mapping",
+                        node.start_mark,
+                        f"found duplicate key {key!r}",
+                        key_node.start_mark,
+                    )
                 seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -756,8 +816,10 @@ def _split_key(override: str, key: str) -> list[str]:
     """Dotted key -> parts; a sweep axis name may itself be dotted (``sweep.axes.car.x0.num``)."""
     parts = key.split(".")
     if not key or any(not part for part in parts):
-        raise ConfigError(f"--set {override}: expected KEY=VALUE with a dotted KEY like "
-                          "car.x0, got an empty key part")
+        raise ConfigError(
+            f"--set {override}: expected KEY=VALUE with a dotted KEY like "
+            "car.x0, got an empty key part"
+        )
     if parts[:2] == ["sweep", "axes"] and len(parts) > 3:
         rest = parts[2:]
         if rest[-1] in AxisSpec.model_fields:
@@ -880,5 +942,6 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
 
 def dump_config_yaml(config: ExperimentConfig) -> str:
     """The resolved config as YAML, keys in the models' field order."""
-    return yaml.safe_dump(config_to_dict(config), sort_keys=False, allow_unicode=True,
-                          default_flow_style=False)
+    return yaml.safe_dump(
+        config_to_dict(config), sort_keys=False, allow_unicode=True, default_flow_style=False
+    )

@@ -399,26 +399,50 @@ def solve_one(P, q, G, h, z, lam, act, max_outer):
 
 
 @njit(cache=True)
-def _solve_range(P, q, G, h, z, lam, act, status, lo, hi, max_outer):
+def _solve_and_mark(P, q, G, h, z, lam, act, max_outer, act_tol):
+    """solve_one, then NaN-out failures and set act = {λ_i > τ}, τ = act_tol · max(1, ‖λ‖_∞)."""
+    st = solve_one(P, q, G, h, z, lam, act, max_outer)
+    p = lam.shape[0]
+    if st != OPTIMAL:
+        for j in range(z.shape[0]):
+            z[j] = np.nan
+        for i in range(p):
+            lam[i] = np.nan
+            act[i] = False
+        return st
+    lmax = 1.0
+    for i in range(p):
+        lmax = max(lmax, lam[i])
+    for i in range(p):
+        act[i] = lam[i] > act_tol * lmax
+    return st
+
+
+@njit(cache=True)
+def _solve_range(P, q, G, h, z, lam, act, status, lo, hi, max_outer, act_tol):
     for b in range(lo, hi):
-        status[b] = solve_one(P[b], q[b], G[b], h[b], z[b], lam[b], act[b], max_outer)
+        status[b] = _solve_and_mark(P[b], q[b], G[b], h[b], z[b], lam[b], act[b], max_outer,
+                                    act_tol)
 
 
 @njit(cache=True, parallel=True)
-def _solve_parallel(P, q, G, h, z, lam, act, status, max_outer, nchunks):
+def _solve_parallel(P, q, G, h, z, lam, act, status, max_outer, nchunks, act_tol):
     B = P.shape[0]
     size = (B + nchunks - 1) // nchunks
     for c in prange(nchunks):
         lo = c * size
         hi = min(B, lo + size)
         for b in range(lo, hi):
-            status[b] = solve_one(P[b], q[b], G[b], h[b], z[b], lam[b], act[b], max_outer)
+            status[b] = _solve_and_mark(P[b], q[b], G[b], h[b], z[b], lam[b], act[b],
+                                        max_outer, act_tol)
 
 
-def solve_batch(P, q, G, h, *, max_outer: int = 200, parallel_threshold: int = 256):
+def solve_batch(P, q, G, h, *, max_outer: int = 200, parallel_threshold: int = 256,
+                act_tol: float = 1e-9):
     """Solve a batch (B, n, n), (B, n), (B, p, n), (B, p) of float64 C-contiguous arrays.
 
-    Returns z (B, n), lam (B, p), act (B, p) bool, status (B,) int8.
+    Returns z (B, n), lam (B, p) (both NaN unless optimal), act (B, p) bool (the active set
+    {λ_i > τ} used for differentiation), status (B,) int8.
     """
     B, n = q.shape
     p = h.shape[1]
@@ -427,7 +451,7 @@ def solve_batch(P, q, G, h, *, max_outer: int = 200, parallel_threshold: int = 2
     act = np.zeros((B, p), dtype=np.bool_)
     status = np.empty(B, dtype=np.int8)
     if B >= parallel_threshold:
-        _solve_parallel(P, q, G, h, z, lam, act, status, max_outer, 16)
+        _solve_parallel(P, q, G, h, z, lam, act, status, max_outer, 16, act_tol)
     else:
-        _solve_range(P, q, G, h, z, lam, act, status, 0, B, max_outer)
+        _solve_range(P, q, G, h, z, lam, act, status, 0, B, max_outer, act_tol)
     return z, lam, act, status

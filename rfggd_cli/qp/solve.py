@@ -37,6 +37,9 @@ STATUS_NAMES = {
     _kernels.NOT_CONVERGED: "failed",
 }
 BACKENDS = ("fast", "clarabel")
+# multiplier threshold of the active set: the fast path's λ are exact, Clarabel's interior
+# point leaves ~1e-9 on slack constraints
+_ACT_TOL = {"fast": 1e-9, "clarabel": 1e-6}
 
 
 @dataclass(frozen=True)
@@ -75,29 +78,39 @@ def _np(x: torch.Tensor) -> np.ndarray:
 
 def _forward(
     P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, backend: str
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Solve the batch; returns z, λ (NaN where not optimal) and integer status codes."""
-    finite = (
-        np.isfinite(P).all(axis=(1, 2))
-        & np.isfinite(q).all(axis=1)
-        & np.isfinite(G).all(axis=(1, 2))
-        & np.isfinite(h).all(axis=1)
-    )
-    if not finite.all():
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Solve the batch; returns z, λ (NaN where not optimal), status codes and the active mask.
+
+    Problems with non-finite data are not solved: status ``failed``.
+    """
+    finite = None
+    if not (np.isfinite(q).all() and np.isfinite(h).all() and np.isfinite(G).all()
+            and np.isfinite(P).all()):
+        finite = (
+            np.isfinite(P).all(axis=(1, 2))
+            & np.isfinite(q).all(axis=1)
+            & np.isfinite(G).all(axis=(1, 2))
+            & np.isfinite(h).all(axis=1)
+        )
         P, q, G, h = (np.where(_bcast(finite, a), a, 0.0) for a in (P, q, G, h))
     if backend == "fast":
-        z, lam, _, status = _kernels.solve_batch(P, q, G, h)
+        z, lam, act, status = _kernels.solve_batch(P, q, G, h, act_tol=_ACT_TOL["fast"])
         retry = np.flatnonzero(status == _kernels.NOT_CONVERGED)
         if retry.size:
             zr, lr, sr = solve_batch_clarabel(P[retry], q[retry], G[retry], h[retry])
             z[retry], lam[retry], status[retry] = zr, lr, sr
+            act[retry] = kkt.active_set(lr, _ACT_TOL["clarabel"])
     else:
         z, lam, status = solve_batch_clarabel(P, q, G, h)
-    status = np.where(finite, status, _kernels.NOT_CONVERGED).astype(np.int8)
+        act = kkt.active_set(lam, _ACT_TOL["clarabel"])
+    if finite is not None:
+        status = np.where(finite, status, _kernels.NOT_CONVERGED).astype(np.int8)
     bad = status != _kernels.OPTIMAL
-    z[bad] = np.nan
-    lam[bad] = np.nan
-    return z, lam, status
+    if bad.any():
+        z[bad] = np.nan
+        lam[bad] = np.nan
+        act[bad] = False
+    return z, lam, status, act
 
 
 def _bcast(mask: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -110,9 +123,7 @@ class _QPFunction(torch.autograd.Function):
     @staticmethod
     def forward(ctx, P, q, G, h, backend):  # noqa: D102
         Pn, qn, Gn, hn = _np(P), _np(q), _np(G), _np(h)
-        z, lam, status = _forward(Pn, qn, Gn, hn, backend)
-        tol = 1e-9 if backend == "fast" else 1e-6
-        active = kkt.active_set(lam, tol)
+        z, lam, status, active = _forward(Pn, qn, Gn, hn, backend)
         ctx.saved = (Pn, Gn, z, lam, active)
         zt = torch.from_numpy(z)
         lt = torch.from_numpy(lam)
@@ -172,3 +183,18 @@ def solve_qp(
 def _names(codes: np.ndarray) -> np.ndarray:
     table = np.array([STATUS_NAMES[k] for k in sorted(STATUS_NAMES)])
     return table[codes.astype(np.int64)]
+
+
+def solve_arrays(
+    P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, *, backend: str = "fast"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """NumPy-level batched solve without autograd, for rollouts and sweeps.
+
+    P (B,n,n) or (n,n) shared, q (B,n), G (B,p,n), h (B,p). Returns z, λ (NaN unless optimal),
+    integer status codes (0 optimal, 1 infeasible, 2 unbounded, 3 failed) and the active mask.
+    """
+    B = q.shape[0]
+    if P.ndim == 2:
+        P = np.broadcast_to(P, (B, *P.shape))
+    arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in (P, q, G, h)]
+    return _forward(*arrs, backend)

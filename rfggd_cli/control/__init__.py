@@ -1,0 +1,1 @@
+"""Dynamics, certificates (barriers, Lyapunov functions) and the CBF-CLF-QP builder."""

@@ -1,0 +1,102 @@
+"""A tiny array namespace so that each model function is written once for NumPy and for torch.
+
+The primal rollout runs in NumPy (a microsecond per operation on small arrays); the derivative
+pass evaluates the *same* functions on torch tensors under ``torch.func`` (jacfwd/vmap). Model
+code calls ``xp = namespace(x)`` and then only the functions below.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+
+class _NumpyNS:
+    name = "numpy"
+    sin, cos, sqrt, exp, log, arctan2 = np.sin, np.cos, np.sqrt, np.exp, np.log, np.arctan2
+    abs, maximum, minimum, where = np.abs, np.maximum, np.minimum, np.where
+
+    @staticmethod
+    def stack(arrays, axis: int = 0):
+        return np.stack(arrays, axis=axis)
+
+    @staticmethod
+    def concat(arrays, axis: int = 0):
+        return np.concatenate(arrays, axis=axis)
+
+    @staticmethod
+    def sum(x, axis: int):
+        return np.sum(x, axis=axis)
+
+    @staticmethod
+    def zeros_like(x):
+        return np.zeros_like(x)
+
+    @staticmethod
+    def ones_like(x):
+        return np.ones_like(x)
+
+    @staticmethod
+    def const(values, like):
+        return np.asarray(values, dtype=like.dtype)
+
+    @staticmethod
+    def logsumexp(x, axis: int):
+        m = np.max(x, axis=axis, keepdims=True)
+        return np.squeeze(m, axis) + np.log(np.sum(np.exp(x - m), axis=axis))
+
+
+class _TorchNS:
+    name = "torch"
+    sin, cos, sqrt, exp, log = torch.sin, torch.cos, torch.sqrt, torch.exp, torch.log
+    arctan2, abs, maximum, minimum, where = (
+        torch.atan2,
+        torch.abs,
+        torch.maximum,
+        torch.minimum,
+        torch.where,
+    )
+
+    @staticmethod
+    def stack(arrays, axis: int = 0):
+        return torch.stack(list(arrays), dim=axis)
+
+    @staticmethod
+    def concat(arrays, axis: int = 0):
+        return torch.cat(list(arrays), dim=axis)
+
+    @staticmethod
+    def sum(x, axis: int):
+        return torch.sum(x, dim=axis)
+
+    @staticmethod
+    def zeros_like(x):
+        return torch.zeros_like(x)
+
+    @staticmethod
+    def ones_like(x):
+        return torch.ones_like(x)
+
+    @staticmethod
+    def const(values, like):
+        return torch.as_tensor(np.asarray(values), dtype=like.dtype)
+
+    @staticmethod
+    def logsumexp(x, axis: int):
+        return torch.logsumexp(x, dim=axis)
+
+
+NUMPY = _NumpyNS()
+TORCH = _TorchNS()
+
+
+def namespace(x: Any):
+    """The namespace of an array: TORCH for tensors (also under torch.func), else NUMPY."""
+    return TORCH if isinstance(x, torch.Tensor) else NUMPY
+
+
+def as_time(t: Any, like: Any):
+    """Broadcast a time (float or (B,) array) to shape (B,) of the array ``like`` (B, n)."""
+    return t + 0.0 * like[..., 0]

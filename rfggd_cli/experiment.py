@@ -1,0 +1,185 @@
+"""``run_experiment(config) -> RunResult``: one scenario run, with its adaptation, as artifacts.
+
+* ``adaptation.method: none`` — one closed-loop rollout with the configured θ.
+* ``method: rfggd`` with ``horizon: 0`` — offline RFGGD (:mod:`rfggd_cli.adapt`) on the fixed
+  horizon ``steps`` from x₀, at most ``iterations`` iterations; the run reports the initial and
+  the adapted θ. For two-parameter scenarios the time-to-infeasibility map over the parameter box
+  (the config's ``sweep`` grid if it is over the parameters, else 50 × 50 over [0.1, 5]) is
+  computed as the background of the iterates figure.
+* ``method: rfggd`` with ``horizon: H > 0`` — online adaptation (:mod:`rfggd_cli.online`): one
+  RFGGD step on an H-step look-ahead before every control step.
+
+Artifacts (DESIGN.md §6): config.yaml first, trajectory.csv (+ trajectory_initial.csv,
+iterations.csv, heatmap.csv for an offline adaptation), figures, and metrics.json last.
+``wall_seconds`` counts the computation and CSV writing, not figure drawing.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rfggd_cli.adapt.rfggd import RFGGD, AdaptResult, AdaptSettings
+from rfggd_cli.artifacts import write_csv_atomic, write_json_atomic, write_text_atomic
+from rfggd_cli.config import AxisSpec, ExperimentConfig, dump_config_yaml
+from rfggd_cli.progress import progress_bar
+from rfggd_cli.rollout import Rollout, rollout
+from rfggd_cli.scenarios import Scenario, build_scenario
+from rfggd_cli.tables import iterations_table, trajectory_table
+
+DEFAULT_BACKGROUND = AxisSpec(start=0.1, stop=5.0, num=50)
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the metrics (as written to metrics.json) and the artifact paths."""
+
+    metrics: dict[str, Any]
+    out_dir: Path | None
+    roll: Rollout
+    adaptation: AdaptResult | None = None
+    files: list[Path] = field(default_factory=list)
+
+    def summary_lines(self) -> list[str]:
+        m = self.metrics
+        lines = []
+        if "initial_time_to_infeasibility" in m:
+            lines.append(
+                f"time to infeasibility: {m['initial_time_to_infeasibility']} -> "
+                f"{m['final_time_to_infeasibility']} of {m['max_steps']} steps "
+                f"in {m['iterations']} iterations"
+            )
+            lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
+        else:
+            tti = m["time_to_infeasibility"]
+            state = "feasible for all" if m["feasible"] else f"first infeasible at step {tti} of"
+            lines.append(f"{state} {m['max_steps']} steps; params {_fmt(m['params'])}")
+        if m.get("reward_mean") is not None:
+            lines.append(f"reward: sum {m['reward_sum']:.4g}, mean {m['reward_mean']:.4g}")
+        lines.append(f"wall time: {m['wall_seconds']:.3f} s")
+        return lines
+
+
+def _fmt(params: dict[str, float]) -> str:
+    return ", ".join(f"{k} = {v:.4g}" for k, v in params.items())
+
+
+def adapt_settings(config: ExperimentConfig) -> AdaptSettings:
+    a = config.adaptation
+    return AdaptSettings(
+        variant=a.variant,
+        iterations=a.iterations,
+        trust_radius=a.trust_radius,
+        trust_radius_min=a.trust_radius_min,
+        trust_radius_max=a.trust_radius_max,
+        grow=a.grow,
+        shrink=a.shrink,
+        learning_rate=a.learning_rate,
+        paper_box=a.paper_box,
+    )
+
+
+def base_metrics(config: ExperimentConfig, scenario: Scenario, roll: Rollout) -> dict[str, Any]:
+    """Metrics every run has (DESIGN.md §6)."""
+    tti = int(roll.time_to_infeasibility[0])
+    rewards = roll.rewards[:tti, 0]
+    has_reward = scenario.reward is not None
+    return {
+        "scenario": config.scenario,
+        "status": "complete",
+        "dt": config.dt,
+        "max_steps": config.steps,
+        "time_to_infeasibility": tti,
+        "time_to_infeasibility_seconds": tti * config.dt,
+        "feasible": bool(roll.feasible[0]),
+        "param_names": list(scenario.param_names),
+        "params": scenario.params_dict(roll.theta[0]),
+        "reward_sum": float(np.sum(rewards)) if has_reward else None,
+        "reward_mean": float(np.mean(rewards)) if has_reward and tti else None,
+        "info": dict(scenario.info),
+    }
+
+
+def run_experiment(
+    config: ExperimentConfig, *, out_dir: Path | None = None, progress: bool = False
+) -> RunResult:
+    """Run the configured experiment; write artifacts into ``out_dir`` if given."""
+    start = time.perf_counter()
+    scenario = build_scenario(config)
+    theta0 = scenario.theta0
+    a = config.adaptation
+    adapted: AdaptResult | None = None
+    theta_path = None
+    if a.method == "rfggd" and a.horizon > 0:
+        from rfggd_cli.online import run_online
+
+        online = run_online(scenario, config.steps, a.horizon, adapt_settings(config),
+                            progress=progress)
+        roll, theta_path, extra = online.roll, online.theta_path, online.metrics(scenario)
+    elif a.method == "rfggd":
+        with progress_bar(progress, "RFGGD iterations", total=a.iterations) as bar:
+            adapted = RFGGD(scenario, config.steps, adapt_settings(config)).run(
+                theta0, callback=bar.advance
+            )
+        roll, extra = adapted.roll, adaptation_metrics(scenario, adapted)
+    else:
+        roll, extra = rollout(scenario, theta0, config.steps, backend=config.controller.backend), {}
+    metrics = base_metrics(config, scenario, roll) | extra
+    result = RunResult(metrics, out_dir, roll, adapted)
+    if out_dir is None:
+        metrics["wall_seconds"] = time.perf_counter() - start
+        return result
+    out_dir = Path(out_dir)
+    write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
+    _write(out_dir / "trajectory.csv", trajectory_table(scenario, roll, 0, theta_path), result)
+    if adapted is not None:
+        _write(out_dir / "trajectory_initial.csv",
+               trajectory_table(scenario, adapted.initial_roll), result)
+        _write(out_dir / "iterations.csv", iterations_table(scenario, adapted.history), result)
+        if len(scenario.param_names) == 2:
+            from rfggd_cli.sweep import parameter_heatmap
+
+            _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario), result)
+    metrics["wall_seconds"] = time.perf_counter() - start
+    from rfggd_cli.plots import redraw
+
+    write_json_atomic(out_dir / "metrics.json", metrics)  # needed by the figures
+    result.files += redraw(out_dir)
+    write_json_atomic(out_dir / "metrics.json", metrics)  # last: the run is complete
+    result.files.append(out_dir / "metrics.json")
+    return result
+
+
+def _write(path: Path, table: tuple[list[str], list[list]], result: RunResult) -> None:
+    write_csv_atomic(path, table[0], table[1])
+    result.files.append(path)
+
+
+def adaptation_metrics(scenario: Scenario, res: AdaptResult) -> dict[str, Any]:
+    """The adaptation part of metrics.json (DESIGN.md §6)."""
+    accepted = [c for c in res.history if c.accepted]
+    return {
+        "adaptation": "rfggd",
+        "initial_time_to_infeasibility": res.initial_time_to_infeasibility,
+        "final_time_to_infeasibility": res.final_time_to_infeasibility,
+        "iterations": res.iterations,
+        "accepted_steps": len(accepted) - 1,
+        "candidates": len(res.history) - 1,
+        "stop_reason": res.stop_reason,
+        "params_initial": scenario.params_dict(res.initial_roll.theta[0]),
+        "params_final": scenario.params_dict(res.theta),
+        "time_to_infeasibility_per_iteration": _per_iteration(res),
+    }
+
+
+def _per_iteration(res: AdaptResult) -> list[int]:
+    """Time to infeasibility of the current iterate after each iteration (0 = initial)."""
+    out = [res.initial_time_to_infeasibility]
+    for it in range(1, res.iterations + 1):
+        acc = [c.time_to_infeasibility for c in res.history if c.iteration == it and c.accepted]
+        out.append(acc[-1] if acc else out[-1])
+    return out

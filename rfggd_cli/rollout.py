@@ -1,0 +1,123 @@
+r"""Closed-loop rollout graph: u_k = π_QP(t_k, x_k; θ), x_{k+1} = x_k + Δt (f + g u_k).
+
+A rollout over ``steps`` steps records, per step k = 0 … steps−1 (t_k = t₀ + kΔt):
+the state x_k, the QP solution z_k = (u_k, δ_k) with multipliers, the constraint data, the
+margins e_k = h_G − G z_k (one per QP inequality), the u-independent parts C1_k = h_G, the
+reward r_k = r(t_k, x_k, u_k), and feasibility. A problem (cell) whose QP is infeasible at step k
+stops there: its **time to infeasibility** is k (the number of feasible steps, T with the paper's
+T-feasibility); a rollout that never fails has time to infeasibility = ``steps``.
+
+Batched: θ (B, n_θ) and x₀ (B, n_x); cells that fail drop out of the batch. Sensitivities w.r.t.
+θ are in :mod:`rfggd_cli.sensitivity`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rfggd_cli.qp.solve import solve_arrays
+from rfggd_cli.scenarios.base import Scenario
+
+OPTIMAL = 0
+
+
+@dataclass
+class Rollout:
+    """Arrays of a batched rollout (NaN after a cell's failure).
+
+    t: (steps+1,) times; x: (steps+1, B, n_x) states; z: (steps, B, n_z); lam, active, margins,
+    C1: (steps, B, p); G: (steps, B, p, n_z); rewards: (steps, B); status: (steps, B) codes
+    (-1 after the cell stopped); time_to_infeasibility: (B,) ints; theta: (B, n_θ).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    lam: np.ndarray
+    active: np.ndarray
+    margins: np.ndarray
+    C1: np.ndarray
+    G: np.ndarray
+    rewards: np.ndarray
+    status: np.ndarray
+    time_to_infeasibility: np.ndarray
+    theta: np.ndarray
+    steps: int
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """(B,) bool: feasible over the whole horizon."""
+        return self.time_to_infeasibility >= self.steps
+
+    def reward_sum(self) -> np.ndarray:
+        return np.nansum(self.rewards, axis=0)
+
+    def first_failure_status(self) -> np.ndarray:
+        """(B,) status code at the first failing step (-1 where the cell never failed)."""
+        out = np.full(self.theta.shape[0], -1, dtype=np.int64)
+        for b in np.flatnonzero(~self.feasible):
+            out[b] = self.status[self.time_to_infeasibility[b], b]
+        return out
+
+
+def rollout(
+    scenario: Scenario,
+    theta: np.ndarray,
+    steps: int,
+    *,
+    x0: np.ndarray | None = None,
+    t0: float | None = None,
+    backend: str = "fast",
+) -> Rollout:
+    """Roll out the closed loop for a batch of parameters θ (B, n_θ) (or one θ (n_θ,))."""
+    ctrl, dyn, dt = scenario.controller, scenario.dynamics, scenario.dt
+    theta = np.atleast_2d(np.asarray(theta, dtype=float))
+    B = theta.shape[0]
+    x0 = scenario.x0 if x0 is None else x0
+    x = np.broadcast_to(np.asarray(x0, dtype=float), (B, dyn.n_x)).copy()
+    t0 = scenario.t0 if t0 is None else t0
+    n_z, p = ctrl.n_z, ctrl.n_rows
+    X = np.full((steps + 1, B, dyn.n_x), np.nan)
+    Z = np.full((steps, B, n_z), np.nan)
+    LAM = np.full((steps, B, p), np.nan)
+    ACT = np.zeros((steps, B, p), dtype=bool)
+    E = np.full((steps, B, p), np.nan)
+    C1 = np.full((steps, B, p), np.nan)
+    GG = np.full((steps, B, p, n_z), np.nan)
+    R = np.full((steps, B), np.nan)
+    ST = np.full((steps, B), -1, dtype=np.int8)
+    tti = np.full(B, steps, dtype=np.int64)
+    P = ctrl.P()
+    alive = np.arange(B)
+    X[0] = x
+    for k in range(steps):
+        if alive.size == 0:
+            break
+        t = t0 + k * dt
+        xa = x if alive.size == B else x[alive]
+        _, q, G, h = ctrl.qp_data(t, xa, theta[alive])
+        z, lam, status, act = solve_arrays(P, q, G, h, backend=backend)
+        ST[k, alive] = status
+        C1[k, alive] = h
+        GG[k, alive] = G
+        ok = status == OPTIMAL
+        if not ok.all():
+            tti[alive[~ok]] = k
+        live = alive[ok]
+        Z[k, live] = z[ok]
+        LAM[k, live] = lam[ok]
+        ACT[k, live] = act[ok]
+        E[k, live] = h[ok] - np.einsum("bpn,bn->bp", G[ok], z[ok])
+        u = z[ok, : dyn.n_u]
+        xs = xa[ok]
+        if scenario.reward is not None:
+            R[k, live] = scenario.reward(t, xs, u)
+        x_next = dyn.step(t, xs, u, dt)
+        x = np.full((B, dyn.n_x), np.nan)
+        x[live] = x_next
+        X[k + 1, live] = x_next
+        alive = live
+    tgrid = t0 + dt * np.arange(steps + 1)
+    return Rollout(tgrid, X, Z, LAM, ACT, E, C1, GG, R, ST, tti, theta, steps)

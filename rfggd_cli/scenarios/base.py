@@ -1,0 +1,66 @@
+"""A scenario: the controller π_QP(t, x; θ), its dynamics, the start state and an optional reward.
+
+Everything numerical about a run is here; configs are turned into scenarios by the builders in
+:mod:`rfggd_cli.scenarios.registry`. ``theta`` vectors are ordered as ``param_names``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
+from rfggd_cli.control.dynamics import ControlAffine
+
+Reward = Callable[[Any, Any, Any], Any]  # r(t, x (B, n_x), u (B, n_u)) -> (B,)
+Extras = Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]  # (t (K,), x (K, n_x))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A closed loop to roll out.
+
+    controller: the CBF-CLF-QP builder; dt: Euler step (s); x0: start state (n_x,);
+    theta0: parameters (n_θ,) in ``controller.param_names`` order; rate_bounds: per parameter
+    (lo, hi) box kept by adaptation (0 ≤ α ≤ 1/Δt for class-K rates); reward: r(t, x, u) or None;
+    info: scenario constants for titles and metadata; extras: extra trajectory columns
+    (e.g. the car's vehicle positions) from times and states.
+    """
+
+    name: str
+    controller: CBFCLFQP
+    dt: float
+    x0: np.ndarray
+    theta0: np.ndarray
+    bounds: np.ndarray  # (n_θ, 2)
+    t0: float = 0.0
+    reward: Reward | None = None
+    info: Mapping[str, Any] = field(default_factory=dict)
+    extras: Extras | None = None
+
+    @property
+    def dynamics(self) -> ControlAffine:
+        return self.controller.dynamics
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return self.controller.param_names
+
+    def theta_from(self, params: Mapping[str, float]) -> np.ndarray:
+        """θ vector from a name -> value mapping (missing names keep ``theta0``)."""
+        th = self.theta0.copy()
+        for i, n in enumerate(self.param_names):
+            if n in params:
+                th[i] = float(params[n])
+        return th
+
+    def params_dict(self, theta: np.ndarray) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(self.param_names, theta, strict=True)}
+
+
+def rate_bounds(names: tuple[str, ...], dt: float) -> np.ndarray:
+    """Box 0 ≤ θ_i ≤ 1/Δt for class-K rates (the discrete condition keeps h's sign there)."""
+    return np.array([[0.0, 1.0 / dt] for _ in names])

@@ -1,0 +1,356 @@
+"""Parameter-grid sweeps: time-to-infeasibility heatmaps, batched, chunked, resumable, on Dask.
+
+Grid: the axes of ``sweep.axes`` in config order, last axis fastest. An axis is a parameter
+(``a``) or a dotted config path (``car.x0``). Cells are split into chunks of ``sweep.chunk_size``
+in grid order. Inside a chunk, cells that share the controller structure (same builder output
+apart from θ and x₀) are rolled out as one batch; axes that change the structure (``car.c``,
+``adaptation.horizon``, …) give separate batches. Each finished chunk is written at once to
+``chunks/chunk-NNNNN.csv`` (atomically); ``heatmap.csv`` is assembled from the chunk files in grid
+order, so an in-process, a local-cluster and a remote-cluster sweep, and a resumed one, give the
+same bytes.
+
+What a cell evaluates: the closed loop with the cell's θ held constant, or, when the config has
+online adaptation (``adaptation.method: rfggd`` with ``horizon > 0``), the adaptive closed loop.
+Offline RFGGD iterations are a run-level procedure and are not applied per cell: the heatmap shows
+where an initial θ lands (paper Fig. 3).
+
+Rows: the axis columns, ``time_to_infeasibility`` (steps; = steps when never infeasible),
+``feasible``, ``reward_sum`` (scenarios with a reward; exactly rounded sum, ``math.fsum``) and
+``status``: ``ok``, or the QP status at the first failing step (``infeasible``, ``unbounded``,
+``failed`` for a numerical fault such as a NaN state or a solver failure after the Clarabel
+fallback), so faults are recorded, never turned into zeros.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rfggd_cli.artifacts import (
+    format_cell,
+    write_json_atomic,
+    write_text_atomic,
+)
+from rfggd_cli.config import (
+    ExperimentConfig,
+    SweepConfig,
+    axis_target,
+    cell_config,
+    config_to_dict,
+    dump_config_yaml,
+    parse_config,
+)
+from rfggd_cli.errors import ConfigError
+from rfggd_cli.progress import progress_bar
+from rfggd_cli.qp.solve import STATUS_NAMES
+from rfggd_cli.rollout import rollout
+from rfggd_cli.scenarios import build_scenario
+
+CHUNK_DIR = "chunks"
+PLAN_FILE = "plan.json"
+
+
+@dataclass
+class SweepResult:
+    """A finished sweep: its metrics, the heatmap table and where it was written."""
+
+    metrics: dict[str, Any]
+    columns: list[str]
+    rows: list[list[str]]
+    out_dir: Path | None
+    files: list[Path] = field(default_factory=list)
+
+    def summary_lines(self) -> list[str]:
+        m = self.metrics
+        return [
+            f"{m['cells']} cells ({' x '.join(map(str, m['grid_shape']))}), "
+            f"{m['feasible_cells']} feasible for all {m['max_steps']} steps; "
+            f"time to infeasibility {m['min_time_to_infeasibility']}..."
+            f"{m['max_time_to_infeasibility']} steps",
+            f"wall time: {m['wall_seconds']:.3f} s ({m['computed_chunks']} chunks computed, "
+            f"{m['resumed_chunks']} resumed)",
+        ]
+
+    def column(self, name: str) -> list[str]:
+        i = self.columns.index(name)
+        return [r[i] for r in self.rows]
+
+
+def grid(sweep: SweepConfig) -> tuple[list[str], list[list[float]]]:
+    """Axis names and their points."""
+    names = list(sweep.axes)
+    return names, [sweep.axes[n].points() for n in names]
+
+
+def cell_values(points: Sequence[Sequence[float]], index: int) -> tuple[float, ...]:
+    """Axis values of cell ``index`` in grid order (last axis fastest)."""
+    out = []
+    for pts in reversed(points):
+        index, r = divmod(index, len(pts))
+        out.append(pts[r])
+    return tuple(reversed(out))
+
+
+def columns_for(config: ExperimentConfig) -> list[str]:
+    names = list(config.sweep.axes) if config.sweep else []
+    has_reward = build_scenario(config).reward is not None
+    return [*names, "time_to_infeasibility", "feasible",
+            *(["reward_sum"] if has_reward else []), "status"]
+
+
+# -- evaluating a chunk --------------------------------------------------------------------------
+
+
+def evaluate_cells(config: ExperimentConfig, indices: Sequence[int]) -> list[list[str]]:
+    """Formatted heatmap rows of the given cells (pure: the same cells give the same rows)."""
+    assert config.sweep is not None
+    names, points = grid(config.sweep)
+    targets = [axis_target(config, n) for n in names]
+    param_axes = [i for i, t in enumerate(targets) if t.startswith("controller.params.")]
+    other_axes = [i for i in range(len(names)) if i not in param_axes]
+    values = [cell_values(points, i) for i in indices]
+    base_cache: dict[tuple[float, ...], Any] = {}
+    groups: dict[Any, list[int]] = {}
+    cells = []
+    for pos, vals in enumerate(values):
+        key = tuple(vals[i] for i in other_axes)
+        if key not in base_cache:
+            cfg = cell_config(config, {names[i]: vals[i] for i in other_axes})
+            base_cache[key] = (cfg, build_scenario(cfg))
+        cfg, sc = base_cache[key]
+        theta = sc.theta_from({targets[i].rsplit(".", 1)[1]: vals[i] for i in param_axes})
+        cells.append((cfg, sc, theta))
+        online = cfg.adaptation.method == "rfggd" and cfg.adaptation.horizon > 0
+        gkey = (pos,) if online else (sc.controller, cfg.dt, cfg.steps, sc.t0,
+                                      cfg.controller.backend, type(sc.reward), repr(sc.reward))
+        groups.setdefault(gkey, []).append(pos)
+    out: list[list[str] | None] = [None] * len(values)
+    for members in groups.values():
+        cfg, sc, _ = cells[members[0]]
+        thetas = np.stack([cells[m][2] for m in members])
+        x0s = np.stack([cells[m][1].x0 for m in members])
+        if cfg.adaptation.method == "rfggd" and cfg.adaptation.horizon > 0:
+            from rfggd_cli.experiment import adapt_settings
+            from rfggd_cli.online import run_online
+
+            sc_cell = cells[members[0]][1]
+            res = run_online(sc_cell, cfg.steps, cfg.adaptation.horizon, adapt_settings(cfg),
+                             theta0=thetas[0])
+            summaries = [_summary(res.roll, 0, sc_cell.reward is not None)]
+        else:
+            roll = rollout(sc, thetas, cfg.steps, x0=x0s, backend=cfg.controller.backend)
+            summaries = [_summary(roll, b, sc.reward is not None) for b in range(len(members))]
+        for m, summ in zip(members, summaries, strict=True):
+            out[m] = [format_cell(v) for v in (*values[m], *summ)]
+    return [r for r in out if r is not None]
+
+
+def _summary(roll, b: int, has_reward: bool) -> tuple:
+    tti = int(roll.time_to_infeasibility[b])
+    feasible = tti >= roll.steps
+    status = "ok" if feasible else STATUS_NAMES.get(int(roll.status[tti, b]), "failed")
+    reward = (math.fsum(roll.rewards[:tti, b].tolist()),) if has_reward else ()
+    return (tti, feasible, *reward, status)
+
+
+def _chunk_task(config_data: dict, indices: list[int]) -> list[list[str]]:
+    """Dask task: rebuild the config from plain data (picklable) and evaluate the cells."""
+    return evaluate_cells(parse_config(config_data), indices)
+
+
+# -- chunk files, plan, resume -----------------------------------------------------------------
+
+
+def _chunk_path(out_dir: Path, i: int) -> Path:
+    return out_dir / CHUNK_DIR / f"chunk-{i:05d}.csv"
+
+
+def _plan(config: ExperimentConfig) -> dict[str, Any]:
+    data = config_to_dict(config)
+    data.get("sweep", {}).pop("scheduler", None)
+    data.get("sweep", {}).pop("workers", None)
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+    assert config.sweep is not None
+    return {"config_sha256": digest, "cells": config.sweep.n_cells(),
+            "chunk_size": config.sweep.chunk_size}
+
+
+def _lines(rows: list[list[str]]) -> str:
+    return "".join(",".join(r) + "\n" for r in rows)
+
+
+def _read_chunk(path: Path) -> list[list[str]]:
+    text = path.read_text()
+    return [line.split(",") for line in text.splitlines()[1:]]
+
+
+def _check_resume(out_dir: Path, plan: dict[str, Any]) -> None:
+    p = out_dir / CHUNK_DIR / PLAN_FILE
+    if not p.exists():
+        return
+    try:
+        old = json.loads(p.read_text())
+    except (OSError, ValueError):
+        raise ConfigError(f"{p}: unreadable sweep plan; rerun with --overwrite") from None
+    if old != plan:
+        raise ConfigError(f"{out_dir}: --resume: this directory holds a sweep of a different config "
+                          "(or chunk size); rerun with --overwrite or another --out")
+
+
+# -- the sweep -----------------------------------------------------------------------------------
+
+
+def run_sweep(
+    config: ExperimentConfig,
+    *,
+    out_dir: Path | None = None,
+    progress: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    on_chunk: Callable[[int], None] | None = None,
+) -> SweepResult:
+    """Evaluate the grid; write chunk files, heatmap.csv, heatmap.png, metrics.json (last)."""
+    if config.sweep is None:
+        raise ConfigError("sweep: the config has no sweep block (add sweep.axes)")
+    start = time.perf_counter()
+    sweep = config.sweep
+    n = sweep.n_cells()
+    cs = sweep.chunk_size
+    chunks = [list(range(i, min(n, i + cs))) for i in range(0, n, cs)]
+    columns = columns_for(config)
+    header = ",".join(columns) + "\n"
+    plan = _plan(config)
+    done: dict[int, list[list[str]]] = {}
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        if resume:
+            _check_resume(out_dir, plan)
+        (out_dir / CHUNK_DIR).mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
+        write_json_atomic(out_dir / CHUNK_DIR / PLAN_FILE, plan)
+        if resume:
+            for i in range(len(chunks)):
+                if _chunk_path(out_dir, i).exists():
+                    done[i] = _read_chunk(_chunk_path(out_dir, i))
+    resumed = len(done)
+    todo = [i for i in range(len(chunks)) if i not in done]
+
+    def finish(i: int, rows: list[list[str]]) -> None:
+        done[i] = rows
+        if out_dir is not None:
+            write_text_atomic(_chunk_path(out_dir, i), header + _lines(rows))
+        bar.advance()
+        if on_chunk is not None:
+            on_chunk(i)
+
+    with progress_bar(progress, "sweep chunks", total=len(chunks)) as bar:
+        bar.advance(resumed)
+        if scheduler is None and workers is None:
+            for i in todo:
+                finish(i, evaluate_cells(config, chunks[i]))
+        else:
+            _run_on_dask(config, chunks, todo, finish, scheduler=scheduler, workers=workers)
+    rows = [r for i in range(len(chunks)) for r in done[i]]
+    result = SweepResult(_metrics(config, columns, rows), columns, rows, out_dir)
+    result.metrics.update(computed_chunks=len(todo), resumed_chunks=resumed,
+                          chunk_size=cs, chunks=len(chunks))
+    if out_dir is not None:
+        write_text_atomic(out_dir / "heatmap.csv", header + _lines(rows))
+        result.metrics["wall_seconds"] = time.perf_counter() - start
+        from rfggd_cli.plots import redraw
+
+        write_json_atomic(out_dir / "metrics.json", result.metrics)
+        result.files = [out_dir / "heatmap.csv", *redraw(out_dir), out_dir / "metrics.json"]
+        write_json_atomic(out_dir / "metrics.json", result.metrics)
+    else:
+        result.metrics["wall_seconds"] = time.perf_counter() - start
+    return result
+
+
+def _run_on_dask(config, chunks, todo, finish, *, scheduler, workers) -> None:
+    """Submit the missing chunks to a Dask cluster; persist each as soon as it completes.
+
+    A lost worker's tasks are recomputed by the scheduler (tasks are pure), so a killed worker
+    costs time, not results.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    data = config_to_dict(config)
+    cluster = None
+    try:
+        if scheduler is not None:
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ConfigError(f"--scheduler: cannot reach {scheduler}: {exc}") from None
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        with client:
+            futures = {
+                client.submit(_chunk_task, data, chunks[i], key=f"rfggd-chunk-{i}-{id(data)}",
+                              retries=3, pure=False): i
+                for i in todo
+            }
+            for fut in as_completed(futures):
+                finish(futures[fut], fut.result())
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _metrics(config: ExperimentConfig, columns: list[str], rows: list[list[str]]) -> dict:
+    assert config.sweep is not None
+    tti = [int(r[columns.index("time_to_infeasibility")]) for r in rows]
+    feas = [r[columns.index("feasible")] == "true" for r in rows]
+    statuses = [r[columns.index("status")] for r in rows]
+    sc = build_scenario(config)
+    return {
+        "scenario": config.scenario,
+        "kind": "sweep",
+        "status": "complete",
+        "dt": config.dt,
+        "max_steps": config.steps,
+        "axes": list(config.sweep.axes),
+        "grid_shape": list(config.sweep.grid_shape()),
+        "cells": len(rows),
+        "feasible_cells": int(sum(feas)),
+        "min_time_to_infeasibility": min(tti),
+        "max_time_to_infeasibility": max(tti),
+        "status_counts": {s: statuses.count(s) for s in sorted(set(statuses))},
+        "info": dict(sc.info),
+        "param_names": list(sc.param_names),
+    }
+
+
+def parameter_heatmap(config: ExperimentConfig, scenario) -> tuple[list[str], list[list[str]]]:
+    """The time-to-infeasibility map over a two-parameter scenario's parameters (the background
+    of the iterates figure): the config's sweep if its axes are exactly the parameters, else a
+    50 × 50 grid over [0.1, 5] (1/s) for each."""
+    names = list(scenario.param_names)
+    data = config_to_dict(config)
+    sweep = data.get("sweep")
+    if not sweep or list(sweep.get("axes", {})) != names:
+        data["sweep"] = {"axes": {n: {"start": 0.1, "stop": 5.0, "num": 50} for n in names}}
+    data["sweep"]["chunk_size"] = 10**6
+    data["sweep"].pop("scheduler", None)
+    data["sweep"].pop("workers", None)
+    data["adaptation"] = {"method": "none"}
+    cfg = parse_config(data)
+    assert cfg.sweep is not None
+    rows = evaluate_cells(cfg, range(cfg.sweep.n_cells()))
+    return columns_for(cfg), rows
+
+
+__all__ = ["SweepResult", "cell_values", "evaluate_cells", "grid", "parameter_heatmap",
+           "run_sweep"]

@@ -1,0 +1,76 @@
+"""Rollouts and adaptation histories as CSV tables (columns, rows), the artifact schemas.
+
+``trajectory.csv``: step, t, state columns, input columns (and ``delta`` with a CLF), the
+certificate values (barrier names, then the Lyapunov name), ``margin_<row>`` per QP row,
+``reward`` (scenarios with a reward), scenario extras (the car's ``rear``, ``front``), the
+parameter columns and ``feasible``. The failing step, if any, is the last row (inputs NaN).
+``iterations.csv``: iteration, candidate, parameter columns, time_to_infeasibility, case,
+accepted, trust_radius, objective, reward_sum.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from rfggd_cli.adapt.rfggd import Candidate
+from rfggd_cli.rollout import Rollout
+from rfggd_cli.scenarios.base import Scenario
+
+Table = tuple[list[str], list[list]]
+
+
+def trajectory_table(
+    scenario: Scenario, roll: Rollout, b: int = 0, theta_path: np.ndarray | None = None
+) -> Table:
+    """The trajectory of cell ``b``; ``theta_path`` (K, n_θ) gives per-step parameters (online
+    adaptation), else the rollout's θ is repeated."""
+    ctrl, dyn = scenario.controller, scenario.dynamics
+    T = int(roll.time_to_infeasibility[b])
+    K = min(T + 1, roll.steps)  # feasible steps, plus the failing one
+    t = roll.t[:K]
+    x = roll.x[:K, b]
+    z = roll.z[:K, b]
+    certs = list(ctrl.barriers) + ([ctrl.clf] if ctrl.clf is not None else [])
+    cols = ["step", "t", *dyn.state_names, *dyn.input_names]
+    data = [np.arange(K), t, *x.T, *z[:, : dyn.n_u].T]
+    if ctrl.clf is not None:
+        cols.append("delta")
+        data.append(z[:, -1])
+    for c in certs:
+        cols.append(c.name)
+        data.append(np.asarray(c.value(t, x), dtype=float))
+    cols += [f"margin_{r}" for r in ctrl.row_names]
+    data += list(roll.margins[:K, b].T)
+    if scenario.reward is not None:
+        cols.append("reward")
+        data.append(roll.rewards[:K, b])
+    if scenario.extras is not None:
+        for name, values in scenario.extras(t, x).items():
+            cols.append(name)
+            data.append(np.asarray(values, dtype=float))
+    thetas = np.broadcast_to(roll.theta[b], (K, roll.theta.shape[1]))
+    if theta_path is not None:
+        thetas = theta_path[:K]
+    cols += list(scenario.param_names)
+    data += list(np.asarray(thetas).T)
+    cols.append("feasible")
+    feas = np.arange(K) < T
+    rows = [
+        [int(v) if i == 0 else float(v) for i, v in enumerate(vals)] + [bool(f)]
+        for vals, f in zip(zip(*data, strict=True), feas, strict=True)
+    ]
+    return cols, rows
+
+
+def iterations_table(scenario: Scenario, history: Sequence[Candidate]) -> Table:
+    """One row per evaluated candidate (iteration 0: the initial θ)."""
+    cols = ["iteration", "candidate", *scenario.param_names, "time_to_infeasibility", "case",
+            "accepted", "trust_radius", "objective", "reward_sum", "infeasibility"]
+    rows = [
+        [c.iteration, c.candidate, *map(float, c.theta), c.time_to_infeasibility, c.case,
+         c.accepted, c.trust_radius, c.objective, c.reward_sum, c.infeasibility]
+        for c in history
+    ]
+    return cols, rows

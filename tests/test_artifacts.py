@@ -1,0 +1,279 @@
+"""Atomic artifact writes, CSV/JSON formats and run-directory handling."""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rfggd_cli.artifacts import (
+    RUN_MARKERS,
+    default_output_dir,
+    format_cell,
+    format_float,
+    is_complete,
+    mark_interrupted,
+    prepare_output_dir,
+    read_csv,
+    write_bytes_atomic,
+    write_csv_atomic,
+    write_json_atomic,
+    write_text_atomic,
+)
+from rfggd_cli.errors import ConfigError
+
+
+def leftovers(directory: Path) -> list[str]:
+    return sorted(p.name for p in directory.iterdir() if p.name.startswith(".tmp-"))
+
+
+# -- formatting ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("x", [0.1, 1 / 3, 1e-300, 123456789.123, -0.0, 5e-324, 2.0**60])
+def test_format_float_round_trips(x: float) -> None:
+    text = format_float(x)
+    assert float(text) == x and math.copysign(1, float(text)) == math.copysign(1, x)
+    assert text == repr(x)
+
+
+def test_format_float_special_values_and_numpy() -> None:
+    assert format_float(float("nan")) == "nan"
+    assert format_float(float("inf")) == "inf"
+    assert format_float(float("-inf")) == "-inf"
+    assert format_float(np.float64(0.1)) == "0.1"
+    assert format_float(np.float32(0.5)) == "0.5"
+
+
+def test_format_cell() -> None:
+    assert [
+        format_cell(v) for v in (True, False, np.bool_(True), 3, np.int64(-4), 2.5, "x", None)
+    ] == ["true", "false", "true", "3", "-4", "2.5", "x", ""]
+    assert format_cell(1.0) == "1.0"
+    with pytest.raises(TypeError):
+        format_cell([1])
+
+
+# -- atomic writes ---------------------------------------------------------------------------
+
+
+def test_atomic_writes_leave_no_temp_files(tmp_path: Path) -> None:
+    write_bytes_atomic(tmp_path / "a.bin", b"\x00\x01")
+    write_text_atomic(tmp_path / "b.txt", "héllo\n")
+    write_json_atomic(tmp_path / "c.json", {"x": 1})
+    write_csv_atomic(tmp_path / "d.csv", ["x"], [[1]])
+    write_text_atomic(tmp_path / "b.txt", "replaced\n")
+    assert (tmp_path / "a.bin").read_bytes() == b"\x00\x01"
+    assert (tmp_path / "b.txt").read_text(encoding="utf-8") == "replaced\n"
+    assert leftovers(tmp_path) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin", "b.txt", "c.json", "d.csv"]
+
+
+def test_failed_write_keeps_old_file_and_cleans_up(tmp_path: Path) -> None:
+    target = tmp_path / "rows.csv"
+    write_csv_atomic(target, ["a", "b"], [[1, 2]])
+    with pytest.raises(ValueError, match="row 2 has 1 cells"):
+        write_csv_atomic(target, ["a", "b"], [[1, 2], [3]])
+    assert target.read_text() == "a,b\n1,2\n"
+    with pytest.raises(TypeError):
+        write_json_atomic(tmp_path / "m.json", {"x": object()})
+    assert not (tmp_path / "m.json").exists()
+    assert leftovers(tmp_path) == []
+
+
+def test_json_is_strict_and_ordered(tmp_path: Path) -> None:
+    path = tmp_path / "metrics.json"
+    write_json_atomic(
+        path,
+        {
+            "z": float("nan"),
+            "a": [1.5, float("inf"), np.float64(2.0)],
+            "n": np.int64(3),
+            "arr": np.array([1.0, np.nan]),
+            "t": (1, 2),
+            "ok": True,
+            "p": Path("x/y"),
+        },
+    )
+    text = path.read_text()
+    assert text.endswith("}\n") and "NaN" not in text and "Infinity" not in text
+    assert list(json.loads(text)) == ["z", "a", "n", "arr", "t", "ok", "p"]
+    assert json.loads(text) == {
+        "z": None,
+        "a": [1.5, None, 2.0],
+        "n": 3,
+        "arr": [1.0, None],
+        "t": [1, 2],
+        "ok": True,
+        "p": "x/y",
+    }
+    assert text.startswith('{\n  "z": null')
+
+
+def test_csv_exact_format_and_read_back(tmp_path: Path) -> None:
+    path = tmp_path / "heatmap.csv"
+    values = [0.1, 1 / 3, 1e-7, float("nan")]
+    rows = [[v, i, i % 2 == 0, "a,b" if i == 1 else "x"] for i, v in enumerate(values)]
+    write_csv_atomic(path, ["a", "time_to_infeasibility", "feasible", "note"], rows)
+    raw = path.read_bytes()
+    assert b"\r" not in raw
+    assert raw.decode().splitlines()[:3] == [
+        "a,time_to_infeasibility,feasible,note",
+        "0.1,0,true,x",
+        '0.3333333333333333,1,false,"a,b"',
+    ]
+    table = read_csv(path)
+    assert [float(x) for x in table["a"][:3]] == values[:3]
+    assert math.isnan(float(table["a"][3]))
+    assert table["feasible"] == ["true", "false", "true", "false"]
+    assert table["note"][1] == "a,b"
+
+
+def test_read_csv_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="file not found"):
+        read_csv(tmp_path / "missing.csv")
+    ragged = tmp_path / "ragged.csv"
+    ragged.write_text("a,b\n1\n")
+    with pytest.raises(ConfigError, match="line 2 has 1 fields"):
+        read_csv(ragged)
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    assert read_csv(empty) == {}
+
+
+# -- run directories -------------------------------------------------------------------------
+
+
+def make_run(directory: Path) -> None:
+    directory.mkdir(parents=True, exist_ok=True)
+    for name in (
+        "config.yaml",
+        "metrics.json",
+        "heatmap.csv",
+        "iterations.csv",
+        "heatmap.png",
+        "anim.gif",
+        "INTERRUPTED",
+    ):
+        (directory / name).write_text("x")
+    (directory / "chunks").mkdir()
+    (directory / "chunks" / "000.csv").write_text("x")
+
+
+def test_prepare_creates_directory_with_parents(tmp_path: Path) -> None:
+    out = prepare_output_dir(tmp_path / "a" / "b")
+    assert out == tmp_path / "a" / "b" and out.is_dir()
+    assert list(out.iterdir()) == []
+    assert prepare_output_dir(out) == out  # empty directory: fine
+
+
+def test_prepare_refuses_existing_run(tmp_path: Path) -> None:
+    make_run(tmp_path / "run")
+    with pytest.raises(ConfigError) as info:
+        prepare_output_dir(tmp_path / "run")
+    assert info.value.problems == [
+        f"{tmp_path / 'run'}: already holds a run; pass --overwrite to replace it or --resume "
+        "to continue it"
+    ]
+
+
+@pytest.mark.parametrize("marker", RUN_MARKERS)
+def test_prepare_refuses_any_marker(tmp_path: Path, marker: str) -> None:
+    (tmp_path / marker).write_text("x")
+    with pytest.raises(ConfigError, match="already holds a run"):
+        prepare_output_dir(tmp_path)
+
+
+def test_prepare_refuses_unknown_files_but_ignores_hidden(tmp_path: Path) -> None:
+    (tmp_path / ".keep").write_text("")
+    assert prepare_output_dir(tmp_path) == tmp_path
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="--overwrite"):
+        prepare_output_dir(tmp_path)
+
+
+def test_overwrite_removes_only_artifacts(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    make_run(run)
+    (run / "notes.txt").write_text("mine")
+    (run / "data").mkdir()
+    (run / "data" / "keep.csv").write_text("mine")
+    (run / ".tmp-abc-heatmap.csv").write_text("stale")
+    assert prepare_output_dir(run, overwrite=True) == run
+    assert sorted(p.name for p in run.iterdir()) == ["data", "notes.txt"]
+    assert (run / "data" / "keep.csv").read_text() == "mine"
+
+
+def test_resume_keeps_the_run_and_drops_the_marker(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    make_run(run)
+    before = sorted(p.name for p in run.iterdir())
+    assert prepare_output_dir(run, resume=True) == run
+    after = sorted(p.name for p in run.iterdir())
+    assert after == [name for name in before if name != "INTERRUPTED"]
+    assert (run / "chunks" / "000.csv").exists()
+
+
+def test_overwrite_and_resume_exclude_each_other(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="exclude each other"):
+        prepare_output_dir(tmp_path, overwrite=True, resume=True)
+
+
+def test_path_is_a_file(tmp_path: Path) -> None:
+    target = tmp_path / "file.txt"
+    target.write_text("x")
+    with pytest.raises(ConfigError, match="not a directory"):
+        prepare_output_dir(target)
+
+
+def test_path_under_a_file_cannot_be_written(tmp_path: Path) -> None:
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(ConfigError) as info:
+        prepare_output_dir(tmp_path / "file.txt" / "sub")
+    (line,) = info.value.problems
+    assert line.startswith(f"{tmp_path / 'file.txt' / 'sub'}: cannot write here: ")
+
+
+def test_mark_interrupted_and_is_complete(tmp_path: Path) -> None:
+    assert not is_complete(tmp_path)
+    write_json_atomic(tmp_path / "metrics.json", {"wall_seconds": 1.0})
+    assert is_complete(tmp_path)
+    mark_interrupted(tmp_path, reason="killed")
+    text = (tmp_path / "INTERRUPTED").read_text()
+    reason, stamp = text.splitlines()
+    assert reason == "killed"
+    assert datetime.fromisoformat(stamp).utcoffset().total_seconds() == 0
+    assert not is_complete(tmp_path)
+    assert leftovers(tmp_path) == []
+
+
+def test_default_output_dir_is_unique(tmp_path: Path) -> None:
+    now = datetime(2024, 5, 1, 12, 30, 5)
+    first = default_output_dir("configs/car.yaml", "sweep", root=tmp_path, now=now)
+    assert first == tmp_path / "car-sweep-20240501-123005"
+    first.mkdir()
+    second = default_output_dir("configs/car.yaml", "sweep", root=tmp_path, now=now)
+    assert second == tmp_path / "car-sweep-20240501-123005-2"
+    second.mkdir()
+    assert default_output_dir("car.yaml", "sweep", root=tmp_path, now=now).name.endswith("-3")
+    assert default_output_dir("car.yaml", "run").parent == Path("runs")
+
+
+def test_failed_replace_leaves_target_and_no_temp(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    target = tmp_path / "config.yaml"
+    write_text_atomic(target, "old\n")
+
+    def broken_replace(src: str, dst: str) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("rfggd_cli.artifacts.os.replace", broken_replace)
+    with pytest.raises(OSError, match="No space"):
+        write_text_atomic(target, "new\n")
+    assert target.read_text() == "old\n"
+    assert leftovers(tmp_path) == []

@@ -1,0 +1,411 @@
+"""Figures drawn from synthetic artifacts: files written, valid images, the data drawn.
+
+The car heatmap comes from the car's closed-form recursion (DESIGN.md §5): the LP
+max u s.t. 1 − a h₁ ≤ u ≤ c + b h₂ is feasible iff a h₁ + b h₂ ≥ 1 − c, and its solution is
+u = c + b h₂.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from PIL import Image
+
+from rfggd_cli import plots
+from rfggd_cli.artifacts import write_csv_atomic, write_json_atomic
+from rfggd_cli.errors import ConfigError
+
+C, X0, DT, STEPS = 0.3, 0.5, 0.01, 150
+CAR_INFO = {"c": C, "x0": X0, "gap_closes_at": 1 / (1 - C)}
+LF_INFO = {"fov_deg": 60.0, "s_min": 0.3, "s_max": 3.0}
+LF_COLUMNS = [
+    "step",
+    "t",
+    "x",
+    "y",
+    "psi",
+    "leader_x",
+    "leader_y",
+    "v",
+    "omega",
+    "delta",
+    "h1",
+    "h2",
+    "h3",
+    "V",
+    "margin_0",
+    "margin_1",
+    "margin_2",
+    "margin_3",
+    "reward",
+    "k",
+    "alpha1",
+    "alpha2",
+    "alpha3",
+    "feasible",
+]
+
+
+# -- synthetic artifacts ---------------------------------------------------------------------
+
+
+def car_rollout(a: float, b: float, x0: float = X0, steps: int = STEPS) -> list[list]:
+    """trajectory.csv rows of the car LP; the last row is the first infeasible step, if any."""
+    rows, x = [], x0
+    for k in range(steps):
+        t = k * DT
+        h1, h2 = x - t, 1 + C * t - x
+        feasible = a * h1 + b * h2 >= 1 - C
+        u = C + b * h2 if feasible else math.nan
+        margins = (u - (1 - a * h1), C + b * h2 - u)
+        rows.append([k, t, x, u, h1, h2, *margins, a, b, feasible, t, 1 + C * t])
+        if not feasible:
+            break
+        x += DT * u
+    return rows
+
+
+def car_tti(a: float, b: float, x0: float = X0) -> int:
+    """Time to infeasibility (steps) of the car: the first infeasible step, or STEPS."""
+    rows = car_rollout(a, b, x0)
+    return rows[-1][0] if not rows[-1][-3] else STEPS
+
+
+CAR_COLUMNS = [
+    "step",
+    "t",
+    "x",
+    "u",
+    "h1",
+    "h2",
+    "margin_0",
+    "margin_1",
+    "a",
+    "b",
+    "feasible",
+    "rear",
+    "front",
+]
+
+
+def write_car_trajectory(path: Path, a: float, b: float) -> Path:
+    write_csv_atomic(path, CAR_COLUMNS, car_rollout(a, b))
+    return path
+
+
+def write_car_heatmap(path: Path, a_values: Sequence[float], b_values: Sequence[float]) -> Path:
+    rows = []
+    for a in a_values:
+        for b in b_values:
+            tti = car_tti(a, b)
+            rows.append([a, b, tti, tti == STEPS])
+    write_csv_atomic(path, ["a", "b", "time_to_infeasibility", "feasible"], rows)
+    return path
+
+
+def write_iterations(path: Path) -> Path:
+    """Four accepted iterates and two rejected candidates, the last rejected one NaN."""
+    columns = [
+        "iteration", "candidate", "a", "b", "time_to_infeasibility", "case", "accepted",
+        "trust_radius", "objective", "reward_sum",
+    ]  # fmt: skip
+    path_ab = [(3.0, 1.0), (3.4, 1.8), (3.9, 2.9), (4.2, 4.1)]
+    rows = [[0, 0, 3.0, 1.0, car_tti(3.0, 1.0), 2, True, 0.5, 0.0, math.nan]]
+    for i, (a, b) in enumerate(path_ab[1:], start=1):
+        if i == 2:
+            rows.append([i, 0, a + 1.0, b + 1.0, 20, 2, False, 1.0, 0.0, math.nan])
+            rows.append([i, 1, math.nan, math.nan, math.nan, 2, False, 0.5, 0.0, math.nan])
+        rows.append([i, 2, a, b, car_tti(a, b), 2, True, 0.5, 0.0, math.nan])
+    write_csv_atomic(path, columns, rows)
+    return path
+
+
+def lf_rows(lag: float, steps: int = 200, dt: float = 0.01) -> list[list]:
+    """A follower trailing the leader by ``lag`` m along x; the last step infeasible."""
+    rows = []
+    for k in range(steps):
+        t = k * dt
+        lx, ly = 1 + t, 12 / (4 * np.pi) * (1 - np.cos(4 * np.pi * t))
+        x, y = lx - lag, 0.2 + 0.8 * ly
+        psi = math.atan2(ly - y, lx - x)
+        s = math.hypot(lx - x, ly - y)
+        h1, h2 = (9 - s**2) / (9 - 0.09), (s**2 - 0.09) / (9 - 0.09)
+        h3 = 1.0 - 0.1 * abs(math.sin(3 * t))
+        reward = -math.log(sum(math.exp(-10 * h) for h in (h1, h2, h3))) / 10
+        v, omega = (math.nan, math.nan) if k == steps - 1 else (1.0 + 0.2 * lag, math.sin(t))
+        rows.append(
+            [k, t, x, y, psi, lx, ly, v, omega, 0.0, h1, h2, h3, (s - 1.65) ** 2,
+             0.1, 0.2, 0.3, 0.4, reward, 0.1, 0.15, 0.15, 0.15, k < steps - 1]
+        )  # fmt: skip
+    return rows
+
+
+def write_lf_trajectory(path: Path, lag: float) -> Path:
+    write_csv_atomic(path, LF_COLUMNS, lf_rows(lag))
+    return path
+
+
+def car_metrics(**extra) -> dict:
+    return {
+        "scenario": "car", "max_steps": STEPS, "time_to_infeasibility": 91, "dt": DT,
+        "info": CAR_INFO, "param_names": ["a", "b"], **extra,
+    }  # fmt: skip
+
+
+def assert_png(path: Path) -> None:
+    assert path.is_file() and path.stat().st_size > 0
+    with Image.open(path) as image:
+        assert image.format == "PNG"
+        assert image.size[0] > 100 and image.size[1] > 100
+
+
+@pytest.fixture(autouse=True)
+def no_open_figures():
+    yield
+    assert plt.get_fignums() == [], "a figure was left open"
+
+
+@pytest.fixture
+def heatmap_csv(tmp_path: Path) -> Path:
+    return write_car_heatmap(
+        tmp_path / "heatmap.csv", np.linspace(0.5, 6.0, 12), np.linspace(0.5, 5.0, 9)
+    )
+
+
+# -- the synthetic data itself ---------------------------------------------------------------
+
+
+def test_car_recursion_matches_reference_values() -> None:
+    assert car_tti(3.0, 1.0) == 91
+    assert car_tti(0.2, 4.5, x0=0.1) == 43
+    assert car_tti(100.0, 100.0) == 142
+
+
+# -- heatmap ---------------------------------------------------------------------------------
+
+
+def test_heatmap_grid_is_the_csv(heatmap_csv: Path) -> None:
+    names, (a_values, b_values), values = plots._heatmap_grid(heatmap_csv)
+    assert names == ["a", "b"]
+    assert values.shape == (12, 9)
+    for i, a in enumerate(a_values):
+        for j, b in enumerate(b_values):
+            assert values[i, j] == car_tti(a, b)
+    assert np.unique(values).size > 3  # the map is not trivial
+
+
+def test_heatmap_grid_ignores_row_order_and_marks_missing_cells(tmp_path: Path) -> None:
+    rows = [[2.0, 10.0, 7, True], [1.0, 20.0, 5, True], [1.0, 10.0, 3, True]]
+    path = tmp_path / "h.csv"
+    write_csv_atomic(path, ["a", "b", "time_to_infeasibility", "feasible"], rows)
+    _, (a_values, b_values), values = plots._heatmap_grid(path)
+    assert a_values.tolist() == [1.0, 2.0] and b_values.tolist() == [10.0, 20.0]
+    np.testing.assert_array_equal(values, [[3, 5], [7, np.nan]])
+
+
+def test_drawn_mesh_is_the_data(heatmap_csv: Path) -> None:
+    names, axis_values, values = plots._heatmap_grid(heatmap_csv)
+    fig, ax = plt.subplots()
+    try:
+        mesh = plots._draw_heatmap_mesh(ax, names, axis_values, values, vmax=STEPS)
+        drawn = np.ma.getdata(mesh.get_array()).reshape(len(axis_values[1]), len(axis_values[0]))
+        np.testing.assert_array_equal(drawn, values.T)
+        x_edges = mesh.get_coordinates()[0, :, 0]
+        np.testing.assert_allclose((x_edges[1:] + x_edges[:-1]) / 2, axis_values[0])
+    finally:
+        plt.close(fig)
+
+
+def test_plot_heatmap_writes_png(heatmap_csv: Path, tmp_path: Path) -> None:
+    out = tmp_path / "heatmap.png"
+    assert plots.plot_heatmap(heatmap_csv, out, title="car", max_steps=STEPS) == out
+    assert_png(out)
+
+
+def test_plot_heatmap_one_and_three_axes(tmp_path: Path) -> None:
+    one = tmp_path / "one.csv"
+    write_csv_atomic(
+        one, ["car.x0", "time_to_infeasibility", "feasible"],
+        [[x0, car_tti(3.0, 1.0, x0), False] for x0 in np.linspace(0.1, 0.9, 9)],
+    )  # fmt: skip
+    three = tmp_path / "three.csv"
+    rows = [
+        [a, b, x0, car_tti(a, b, x0), False]
+        for a in (1.0, 2.0, 3.0) for b in (1.0, 2.0) for x0 in (0.1, 0.5)
+    ]  # fmt: skip
+    write_csv_atomic(three, ["a", "b", "car.x0", "time_to_infeasibility", "feasible"], rows)
+    assert_png(plots.plot_heatmap(one, tmp_path / "one.png", max_steps=STEPS))
+    assert_png(plots.plot_heatmap(three, tmp_path / "three.png"))
+    names, _, values = plots._heatmap_grid(three)
+    assert names == ["a", "b", "car.x0"] and values.shape == (3, 2, 2)
+
+
+def test_heatmap_with_nan_and_categorical_axis(tmp_path: Path) -> None:
+    path = tmp_path / "h.csv"
+    rows = [
+        [a, mode, math.nan if a == 2.0 else 10 * a, "true"]
+        for a in (1.0, 2.0, 3.0) for mode in ("fast", "slow")
+    ]  # fmt: skip
+    write_csv_atomic(path, ["a", "solver.mode", "time_to_infeasibility", "feasible"], rows)
+    assert_png(plots.plot_heatmap(path, tmp_path / "h.png"))
+
+
+def test_heatmap_without_the_tti_column_is_a_config_error(tmp_path: Path) -> None:
+    path = tmp_path / "h.csv"
+    write_csv_atomic(path, ["a", "b"], [[1.0, 2.0]])
+    with pytest.raises(ConfigError, match="time_to_infeasibility"):
+        plots.plot_heatmap(path, tmp_path / "h.png")
+
+
+# -- car trajectories and iterates -----------------------------------------------------------
+
+
+def test_plot_car_trajectories(tmp_path: Path) -> None:
+    slow = write_car_trajectory(tmp_path / "slow.csv", 3.0, 1.0)
+    fast = write_car_trajectory(tmp_path / "fast.csv", 100.0, 100.0)
+    out = tmp_path / "traj.png"
+    pairs = [("a = 3, b = 1", slow), ("a = b = 100", fast)]
+    assert plots.plot_car_trajectories(pairs, out, c=C) == out
+    assert_png(out)
+
+
+def test_car_trajectory_with_nan_rows_does_not_crash(tmp_path: Path) -> None:
+    rows = car_rollout(3.0, 1.0)
+    rows[10][2] = math.nan  # a missing state
+    rows[-1][2] = math.nan  # no state at the infeasible step
+    path = tmp_path / "nan.csv"
+    write_csv_atomic(path, CAR_COLUMNS, rows)
+    assert_png(plots.plot_car_trajectories([("θ", path)], tmp_path / "nan.png", c=C))
+
+
+def test_plot_iterates_and_tti(tmp_path: Path, heatmap_csv: Path) -> None:
+    iterations = write_iterations(tmp_path / "iterations.csv")
+    with_map = plots.plot_iterates(iterations, tmp_path / "it.png", heatmap_csv=heatmap_csv)
+    bare = plots.plot_iterates(iterations, tmp_path / "bare.png")
+    tti = plots.plot_tti_vs_iteration(iterations, tmp_path / "tti.png", max_steps=142)
+    assert (with_map, bare, tti) == (
+        tmp_path / "it.png",
+        tmp_path / "bare.png",
+        tmp_path / "tti.png",
+    )
+    for path in (with_map, bare, tti):
+        assert_png(path)
+
+
+def test_accepted_rows_form_the_path(tmp_path: Path) -> None:
+    from rfggd_cli.artifacts import read_csv
+
+    table = read_csv(write_iterations(tmp_path / "iterations.csv"))
+    accepted, rejected = plots._accepted_rows(table)
+    assert [table["iteration"][i] for i in accepted] == ["0", "1", "2", "3"]
+    assert len(rejected) == 2
+
+
+# -- leader-follower -------------------------------------------------------------------------
+
+
+def test_leader_follower_panels_and_gif(tmp_path: Path) -> None:
+    near = write_lf_trajectory(tmp_path / "near.csv", 1.0)
+    far = write_lf_trajectory(tmp_path / "far.csv", 2.0)
+    pairs = [("constant (H=0)", near), ("adaptive (H=30)", far)]
+    out = tmp_path / "panels.png"
+    assert plots.plot_leader_follower_panels(pairs, out, fov_deg=60.0, s_max=3.0) == out
+    assert_png(out)
+    gif = tmp_path / "follow.gif"
+    assert plots.animate_leader_follower(pairs, gif, fov_deg=60.0, s_max=3.0, frames=6) == gif
+    with Image.open(gif) as image:
+        assert image.format == "GIF" and image.n_frames > 1
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+
+
+def test_leader_follower_without_finite_states_is_a_config_error(tmp_path: Path) -> None:
+    rows = lf_rows(1.0, steps=3)
+    for row in rows:
+        row[2] = math.nan
+    path = tmp_path / "bad.csv"
+    write_csv_atomic(path, LF_COLUMNS, rows)
+    with pytest.raises(ConfigError, match="finite"):
+        plots.plot_leader_follower_panels([("x", path)], tmp_path / "bad.png", fov_deg=60, s_max=3)
+
+
+# -- redraw ----------------------------------------------------------------------------------
+
+
+def names_of(paths: list[Path]) -> list[str]:
+    for path in paths:
+        assert path.is_file() and path.stat().st_size > 0
+    return sorted(path.name for path in paths)
+
+
+def test_redraw_sweep_directory(tmp_path: Path) -> None:
+    write_car_heatmap(tmp_path / "heatmap.csv", [1.0, 2.0, 3.0], [1.0, 2.0])
+    write_json_atomic(
+        tmp_path / "metrics.json",
+        {"scenario": "car", "max_steps": STEPS, "info": CAR_INFO, "axes": ["a", "b"]},
+    )
+    assert names_of(plots.redraw(tmp_path)) == ["heatmap.png"]
+
+
+def test_redraw_car_adaptation_run(tmp_path: Path) -> None:
+    write_car_trajectory(tmp_path / "trajectory_initial.csv", 3.0, 1.0)
+    write_car_trajectory(tmp_path / "trajectory.csv", 4.2, 4.1)
+    write_iterations(tmp_path / "iterations.csv")
+    write_car_heatmap(tmp_path / "heatmap.csv", [1.0, 3.0, 5.0], [1.0, 3.0, 5.0])
+    metrics = car_metrics(
+        initial_time_to_infeasibility=91, final_time_to_infeasibility=car_tti(4.2, 4.1),
+        params_initial={"a": 3.0, "b": 1.0}, params_final={"a": 4.2, "b": 4.1},
+    )  # fmt: skip
+    write_json_atomic(tmp_path / "metrics.json", metrics)
+    assert names_of(plots.redraw(tmp_path)) == [
+        "iterates.png", "tti_vs_iteration.png", "trajectory.png"
+    ]  # fmt: skip
+
+
+def test_redraw_car_run_without_metrics(tmp_path: Path) -> None:
+    write_car_trajectory(tmp_path / "trajectory.csv", 3.0, 1.0)
+    assert names_of(plots.redraw(tmp_path)) == ["trajectory.png"]
+
+
+def test_redraw_leader_follower_run(tmp_path: Path) -> None:
+    write_lf_trajectory(tmp_path / "trajectory.csv", 1.5)
+    write_json_atomic(
+        tmp_path / "metrics.json",
+        {"scenario": "leader_follower", "max_steps": 200, "time_to_infeasibility": 199,
+         "dt": 0.01, "info": LF_INFO, "param_names": ["k", "alpha1", "alpha2", "alpha3"]},
+    )  # fmt: skip
+    assert names_of(plots.redraw(tmp_path)) == ["leader_follower.png"]
+
+
+def test_redraw_compare_directory(tmp_path: Path) -> None:
+    columns = [
+        "horizon",
+        "feasible_steps",
+        "reward_sum",
+        "reward_mean",
+        "min_barrier",
+        "wall_seconds",
+    ]
+    write_csv_atomic(
+        tmp_path / "compare.csv", columns,
+        [[h, 199, 10.0 + h, 0.05, 0.1, 1.0] for h in (0, 5, 30)],
+    )  # fmt: skip
+    for h, lag in ((0, 2.2), (5, 1.8), (30, 1.4)):
+        write_lf_trajectory(tmp_path / f"trajectory_H{h}.csv", lag)
+    write_json_atomic(
+        tmp_path / "metrics.json",
+        {"scenario": "leader_follower", "horizons": [0, 5, 30], "info": LF_INFO},
+    )
+    written = plots.redraw(tmp_path)
+    assert names_of(written) == ["compare_follow.gif", "compare_panels.png"]
+    with Image.open(tmp_path / "compare_follow.gif") as image:
+        assert image.n_frames > 1
+
+
+def test_redraw_empty_directory_is_a_config_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="no artifacts to plot"):
+        plots.redraw(tmp_path)

@@ -34,6 +34,7 @@ bench: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/rfggd sweep configs/car.yaml --out results/car_sweep --overwrite
 	$(BIN)/rfggd run configs/car.yaml --out results/car_run --overwrite
+	$(BIN)/python -m bench.reproduce
 
 clean:
 	rm -rf $(VENV) .pytest_cache

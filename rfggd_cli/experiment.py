@@ -117,8 +117,9 @@ def run_experiment(
     if a.method == "rfggd" and a.horizon > 0:
         from rfggd_cli.online import run_online
 
-        online = run_online(scenario, config.steps, a.horizon, adapt_settings(config),
-                            progress=progress)
+        online = run_online(
+            scenario, config.steps, a.horizon, adapt_settings(config), progress=progress
+        )
         roll, theta_path, extra = online.roll, online.theta_path, online.metrics(scenario)
     elif a.method == "rfggd":
         with progress_bar(progress, "RFGGD iterations", total=a.iterations) as bar:
@@ -137,13 +138,17 @@ def run_experiment(
     write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
     _write(out_dir / "trajectory.csv", trajectory_table(scenario, roll, 0, theta_path), result)
     if adapted is not None:
-        _write(out_dir / "trajectory_initial.csv",
-               trajectory_table(scenario, adapted.initial_roll), result)
+        _write(
+            out_dir / "trajectory_initial.csv",
+            trajectory_table(scenario, adapted.initial_roll),
+            result,
+        )
         _write(out_dir / "iterations.csv", iterations_table(scenario, adapted.history), result)
         if len(scenario.param_names) == 2:
             from rfggd_cli.sweep import parameter_heatmap
 
-            _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario), result)
+            pts = np.array([c.theta for c in adapted.history])
+            _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario, pts), result)
     metrics["wall_seconds"] = time.perf_counter() - start
     from rfggd_cli.plots import redraw
 

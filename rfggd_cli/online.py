@@ -75,8 +75,9 @@ def run_online(
         for k in range(steps):
             t = scenario.t0 + k * dt
             if opt is not None:
-                theta, radius, acc, rej = _adapt_once(opt, scenario, theta, x, t, horizon, radius,
-                                                      settings)
+                theta, radius, acc, rej = _adapt_once(
+                    opt, scenario, theta, x, t, horizon, radius, settings
+                )
                 accepted, rejected = accepted + acc, rejected + rej
             path[k] = theta
             one = rollout(scenario, theta, 1, x0=x, t0=t)

@@ -38,7 +38,7 @@ import matplotlib
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.axes import Axes
-from matplotlib.collections import QuadMesh
+from matplotlib.collections import LineCollection, QuadMesh
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Wedge
@@ -65,8 +65,13 @@ FIGSIZE = (6.4, 4.2)  # inches, one-panel figures
 PANEL_FIGSIZE = (9.6, 7.2)  # inches, the 2 x 2 leader-follower figure
 DPI = 110
 GIF_DPI = 72
+GIF_MODE = 0o644  # like the other artifacts (mkstemp creates 0o600)
 TRAIL_SECONDS = 1.0  # length of the follower's trail in the animation
 SCENE_INSTANTS = 5  # FoV wedges drawn in the scene panel, per highlighted run
+HEADROOM = 1.08  # y range above the largest time to infeasibility
+WIDE_RATIO = 20.0  # iterates spanning more than this factor get a log axis (no map)
+WIDE_SPAN = 3.0  # ... or spanning more than this many times the map's extent
+GRID_LINES = 50  # at most about this many grid lines per direction in the animation
 TTI = "time_to_infeasibility"
 NO_ARTIFACTS = (
     "no artifacts to plot (expected heatmap.csv, trajectory.csv, iterations.csv or compare.csv)"
@@ -504,19 +509,48 @@ def _accepted_rows(table: Mapping[str, Sequence[str]]) -> tuple[np.ndarray, np.n
     return rows, np.flatnonzero(~accepted)
 
 
-def _draw_background(fig: Figure, ax: Axes, heatmap_csv: Path, names: Sequence[str]) -> bool:
+def _draw_background(
+    fig: Figure, ax: Axes, heatmap_csv: Path, names: Sequence[str]
+) -> QuadMesh | None:
     """The time-to-infeasibility map of the plane ``names`` behind the iterates.
 
-    Returns False (and draws nothing) when the sweep does not span both parameters.
+    Returns the mesh, or None (and draws nothing) when the sweep does not span both parameters.
     """
     axis_names, axis_values, values = _heatmap_grid(heatmap_csv)
     if not all(name in axis_names for name in names):
-        return False
+        return None
     first, second = (axis_names.index(name) for name in names)
     plane, _ = _plane(axis_names, axis_values, values, first, second)
     mesh = _draw_heatmap_mesh(ax, names, [axis_values[first], axis_values[second]], plane)
     fig.colorbar(mesh, ax=ax, label="steps until infeasible")
-    return True
+    return mesh
+
+
+def _needs_log(values: np.ndarray, reference: np.ndarray | None) -> bool:
+    """Whether a log axis shows the iterates ``values`` better than a linear one.
+
+    True when every coordinate is positive and the iterates leave the heatmap's extent
+    ``reference`` (cell edges) so far that the map would fill less than 1/WIDE_SPAN of the
+    axis; without a map, when the iterates span more than a factor WIDE_RATIO.
+    """
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return False
+    if reference is None:
+        return bool((values > 0).all() and values.max() > WIDE_RATIO * values.min())
+    both = np.concatenate([values, reference.reshape(-1)])
+    span, map_span = np.ptp(both), np.ptp(reference)
+    return bool((both > 0).all() and span > WIDE_SPAN * map_span)
+
+
+def _log_wide_axes(ax: Axes, points: np.ndarray, mesh: QuadMesh | None) -> None:
+    """Log-scale the axes of the iterate plane on which the iterates (shape (n, 2)) run far
+    beyond the background map (RFGGD may grow the rates by orders of magnitude)."""
+    edges = None if mesh is None else mesh.get_coordinates()
+    for column, set_scale in ((0, ax.set_xscale), (1, ax.set_yscale)):
+        reference = None if edges is None else edges[..., column]
+        if _needs_log(points[:, column], reference):
+            set_scale("log")
 
 
 def _draw_iterate_path(ax: Axes, points: np.ndarray) -> None:
@@ -567,7 +601,8 @@ def plot_iterates(
     """Paper Fig. 4(a)/(c): the accepted RFGGD iterates in the plane of the first two
     parameters, joined by arrows in the direction of the update, start and end marked, over
     the sweep's time-to-infeasibility map when ``heatmap_csv`` spans both parameters.
-    Rejected candidates are small grey crosses. Returns ``out``.
+    Rejected candidates are small grey crosses. An axis along which the iterates run far
+    beyond the map (or span more than a factor 20 without one) is log-scaled. Returns ``out``.
     """
     out, iterations_csv = Path(out), Path(iterations_csv)
     names = tuple(param_names)[:2]
@@ -578,8 +613,7 @@ def plot_iterates(
     points = np.column_stack([_column(table, name) for name in names])
     accepted, rejected = _accepted_rows(table)
     with _png_figure(out) as (fig, ax):
-        if heatmap_csv is not None:
-            _draw_background(fig, ax, Path(heatmap_csv), names)
+        mesh = None if heatmap_csv is None else _draw_background(fig, ax, Path(heatmap_csv), names)
         ax.plot(
             points[rejected, 0],
             points[rejected, 1],
@@ -589,6 +623,7 @@ def plot_iterates(
             label="rejected candidate",
         )
         _draw_iterate_path(ax, points[accepted])
+        _log_wide_axes(ax, points, mesh)
         ax.set(
             xlabel=_axis_label(names[0]),
             ylabel=_axis_label(names[1]),
@@ -632,7 +667,8 @@ def plot_tti_vs_iteration(
         if max_steps is not None:
             ax.axhline(max_steps, linestyle="--", color="0.3", linewidth=1, label="physical limit")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.set_ylim(bottom=0.0)
+        top = np.nanmax([*tti[keep], max_steps if max_steps is not None else np.nan, 1.0])
+        ax.set_ylim(0.0, HEADROOM * top)
         ax.set(
             xlabel="RFGGD iteration",
             ylabel="time to infeasibility (steps)",
@@ -824,9 +860,32 @@ def plot_leader_follower_panels(
     return out
 
 
+def _metre_grid(ax: Axes, run: dict[str, np.ndarray], margin: float) -> None:
+    """Light grid lines every metre (coarser for long runs) over the run's extent.
+
+    Drawn as one LineCollection instead of axis ticks, which cost ~10x more per frame.
+    """
+    xs = np.concatenate([run["x"], run["leader_x"]])
+    ys = np.concatenate([run["y"], run["leader_y"]])
+    (x_lo, x_hi), (y_lo, y_hi) = ((np.nanmin(v) - margin, np.nanmax(v) + margin) for v in (xs, ys))
+    spacing = max(1.0, math.ceil(max(x_hi - x_lo, y_hi - y_lo) / GRID_LINES))
+    lines = [
+        [(gx, y_lo), (gx, y_hi)] for gx in np.arange(math.floor(x_lo), x_hi + spacing, spacing)
+    ] + [[(x_lo, gy), (x_hi, gy)] for gy in np.arange(math.floor(y_lo), y_hi + spacing, spacing)]
+    ax.add_collection(LineCollection(lines, colors="0.88", linewidths=0.6, zorder=0))
+
+
+def _scale_bar(ax: Axes, half_width: float) -> None:
+    """A 1 m scale bar in the lower left corner of a window 2 ``half_width`` metres wide."""
+    length = 1.0 / (2.0 * half_width)
+    ax.plot([0.05, 0.05 + length], [0.05, 0.05], transform=ax.transAxes, color="k", linewidth=2)
+    ax.text(0.05 + length / 2, 0.07, "1 m", transform=ax.transAxes, ha="center", fontsize=7)
+
+
 class _FollowView:
     """One subplot of the follow animation: leader dot, follower triangle, FoV wedge and trail,
-    in a window of half-width ``s_max`` around the leader and the follower."""
+    in a square window of half-width ``s_max`` (m) centred between the leader and the
+    follower, with a metre grid and a 1 m scale bar instead of axis ticks."""
 
     def __init__(
         self,
@@ -851,8 +910,12 @@ class _FollowView:
         (self.trail,) = ax.plot([], [], color=colour, linewidth=1.2)
         (self.follower,) = ax.plot([], [], marker="^", color=colour, markersize=9, linestyle="")
         (self.leader,) = ax.plot([], [], "o", color="k", markersize=5, linestyle="")
+        _metre_grid(ax, run, s_max)
+        _scale_bar(ax, s_max)
         ax.set_aspect("equal")
-        ax.set(xlabel="x (m)", ylabel="y (m)", title=label)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title(label)
 
     def _row(self, t: float) -> int:
         """The last valid row at or before time t (the first one before the run starts)."""
@@ -877,6 +940,12 @@ class _FollowView:
         self.ax.set_ylim(cy - self.s_max, cy + self.s_max)
 
 
+def _freeze_layout(fig: Figure) -> None:
+    """Run the constrained layout once and keep it: laying out every frame is ~10x slower."""
+    fig.canvas.draw()
+    fig.set_layout_engine("none")
+
+
 def _frame_times(runs: Sequence[tuple[str, dict]], frames: int) -> np.ndarray:
     """``frames`` instants spanning the longest run (fewer if the runs have fewer rows)."""
     starts = [run["t"][run["valid"][0]] for _, run in runs]
@@ -892,6 +961,7 @@ def _save_gif(animation: FuncAnimation, out: Path, fps: int) -> None:
     os.close(fd)
     try:
         animation.save(tmp, writer=PillowWriter(fps=fps), dpi=GIF_DPI)
+        os.chmod(tmp, GIF_MODE)
         os.replace(tmp, out)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -932,7 +1002,9 @@ def animate_leader_follower(
                 )
                 for index, (ax, (label, run)) in enumerate(zip(axes[0], runs, strict=True))
             ]
-            caption = fig.suptitle("")
+            caption = fig.suptitle("t = 0.00 s")
+            views[0].update(float(times[0]))
+            _freeze_layout(fig)
 
             def update(frame: int) -> None:
                 for view in views:
@@ -1001,14 +1073,17 @@ def _car_speed(metrics: Mapping[str, Any], trajectory_csv: Path) -> float:
 
 
 def _physical_limit(metrics: Mapping[str, Any]) -> int | None:
-    """The largest attainable time to infeasibility: the horizon, and for the car also
-    ⌊1/((1 − c) Δt)⌋, the last step before the safe gap closes."""
-    if metrics.get("max_steps") is None:
+    """The largest attainable time to infeasibility: the horizon, capped by the scenario's
+    ``info.max_feasible_steps`` or, for the car, ⌊1/((1 − c) Δt)⌋ (the safe gap closes)."""
+    max_steps = _number(metrics.get("max_steps"), math.nan)
+    if not math.isfinite(max_steps):
         return None
-    limit = int(_number(metrics["max_steps"], 0))
+    limit = int(max_steps)
     info, dt = metrics.get("info") or {}, _number(metrics.get("dt"), 0.0)
     c = _number(info.get("c"), math.nan)
-    if metrics.get("scenario") == "car" and dt > 0 and c < 1:
+    if info.get("max_feasible_steps") is not None:
+        limit = min(limit, int(_number(info["max_feasible_steps"], limit)))
+    elif metrics.get("scenario") == "car" and dt > 0 and c < 1:
         limit = min(limit, math.floor(1.0 / ((1.0 - c) * dt) + 1e-9))
     return limit
 
@@ -1037,13 +1112,13 @@ def _geometry(metrics: Mapping[str, Any]) -> dict[str, float]:
 def _redraw_sweep(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """heatmap.png of a sweep directory."""
     title = _title(metrics, exclude=metrics.get("axes") or ())
-    max_steps = metrics.get("max_steps")
+    max_steps = _number(metrics.get("max_steps"), math.nan)
     return [
         plot_heatmap(
             run_dir / "heatmap.csv",
             run_dir / "heatmap.png",
             title=f"time to infeasibility, {title}" if title else None,
-            max_steps=int(max_steps) if max_steps is not None else None,
+            max_steps=int(max_steps) if math.isfinite(max_steps) else None,
         )
     ]
 
@@ -1069,7 +1144,8 @@ def _redraw_car(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
 
 def _redraw_leader_follower(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """leader_follower.png of a leader-follower run."""
-    runs = [("follower", run_dir / "trajectory.csv")]
+    horizon = metrics.get("horizon")
+    runs = [(f"H = {horizon}" if horizon is not None else "θ", run_dir / "trajectory.csv")]
     return [
         plot_leader_follower_panels(runs, run_dir / "leader_follower.png", **_geometry(metrics))
     ]
@@ -1134,11 +1210,15 @@ def redraw(run_dir: Path) -> list[Path]:
     - ``heatmap.csv`` without ``trajectory.csv`` (a sweep): ``heatmap.png``;
     - ``trajectory.csv`` of a car run: ``trajectory.png`` (initial and adapted θ when
       ``trajectory_initial.csv`` exists); of a leader-follower run: ``leader_follower.png``;
-    - ``iterations.csv``: ``iterates.png`` (over ``heatmap.csv`` if present) and
-      ``tti_vs_iteration.png``;
-    - ``compare.csv``: ``compare_panels.png`` and ``compare_follow.gif``.
+    - ``iterations.csv``: ``iterates.png`` (over ``heatmap.csv`` if present; needs two
+      parameters) and ``tti_vs_iteration.png`` (its "physical limit" is ``max_steps``, for the
+      car capped at ⌊1/((1 − c) Δt)⌋ where the safe gap closes);
+    - ``compare.csv``: ``compare_panels.png`` ("H = h" per ``trajectory_H<h>.csv``) and
+      ``compare_follow.gif`` (smallest against largest H).
 
-    Raises ConfigError when the directory holds none of these files.
+    Titles carry the scenario constants from ``metrics.json`` (car: c and x₀). Raises
+    ConfigError when the directory holds none of these files, or only a trajectory of a
+    scenario without figures.
     """
     run_dir = Path(run_dir)
 
@@ -1159,6 +1239,11 @@ def redraw(run_dir: Path) -> list[Path]:
             written += _redraw_car(run_dir, metrics)
         elif scenario == "leader_follower":
             written += _redraw_leader_follower(run_dir, metrics)
+        elif len(written) == 0 and not has("iterations.csv") and not has("compare.csv"):
+            raise ConfigError(
+                f"{run_dir}: no figures for the trajectory of scenario {scenario or 'unknown'!r}"
+                " (known: car, leader_follower)"
+            )
     if has("iterations.csv"):
         written += _redraw_iterations(run_dir, metrics)
     if has("compare.csv"):

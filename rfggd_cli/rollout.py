@@ -70,8 +70,13 @@ def rollout(
     x0: np.ndarray | None = None,
     t0: float | None = None,
     backend: str = "fast",
+    record: bool = True,
 ) -> Rollout:
-    """Roll out the closed loop for a batch of parameters θ (B, n_θ) (or one θ (n_θ,))."""
+    """Roll out the closed loop for a batch of parameters θ (B, n_θ) (or one θ (n_θ,)).
+
+    ``record=False`` (sweeps) keeps only what a summary needs: time to infeasibility, the
+    per-step status and the rewards; the other arrays are left empty (size 0 along time).
+    """
     ctrl, dyn, dt = scenario.controller, scenario.dynamics, scenario.dt
     theta = np.atleast_2d(np.asarray(theta, dtype=float))
     B = theta.shape[0]
@@ -79,45 +84,54 @@ def rollout(
     x = np.broadcast_to(np.asarray(x0, dtype=float), (B, dyn.n_x)).copy()
     t0 = scenario.t0 if t0 is None else t0
     n_z, p = ctrl.n_z, ctrl.n_rows
-    X = np.full((steps + 1, B, dyn.n_x), np.nan)
-    Z = np.full((steps, B, n_z), np.nan)
-    LAM = np.full((steps, B, p), np.nan)
-    ACT = np.zeros((steps, B, p), dtype=bool)
-    E = np.full((steps, B, p), np.nan)
-    C1 = np.full((steps, B, p), np.nan)
-    GG = np.full((steps, B, p, n_z), np.nan)
+    K = steps if record else 0
+    X = np.full((K + 1 if record else 0, B, dyn.n_x), np.nan)
+    Z = np.full((K, B, n_z), np.nan)
+    LAM = np.full((K, B, p), np.nan)
+    ACT = np.zeros((K, B, p), dtype=bool)
+    E = np.full((K, B, p), np.nan)
+    C1 = np.full((K, B, p), np.nan)
+    GG = np.full((K, B, p, n_z), np.nan)
     R = np.full((steps, B), np.nan)
     ST = np.full((steps, B), -1, dtype=np.int8)
     tti = np.full(B, steps, dtype=np.int64)
     P = ctrl.P()
     alive = np.arange(B)
-    X[0] = x
+    if record:
+        X[0] = x
     for k in range(steps):
         if alive.size == 0:
             break
         t = t0 + k * dt
         xa = x if alive.size == B else x[alive]
-        _, q, G, h = ctrl.qp_data(t, xa, theta[alive])
-        z, lam, status, act = solve_arrays(P, q, G, h, backend=backend)
+        G, h = ctrl.constraints(t, xa, theta if alive.size == B else theta[alive])
+        z, lam, status, act = solve_arrays(P, ctrl.q(xa), G, h, backend=backend)
         ST[k, alive] = status
-        C1[k, alive] = h
-        GG[k, alive] = G
         ok = status == OPTIMAL
-        if not ok.all():
+        all_ok = bool(ok.all())
+        if not all_ok:
             tti[alive[~ok]] = k
-        live = alive[ok]
-        Z[k, live] = z[ok]
-        LAM[k, live] = lam[ok]
-        ACT[k, live] = act[ok]
-        E[k, live] = h[ok] - np.einsum("bpn,bn->bp", G[ok], z[ok])
-        u = z[ok, : dyn.n_u]
-        xs = xa[ok]
+        live = alive if all_ok else alive[ok]
+        zs, xs = (z, xa) if all_ok else (z[ok], xa[ok])
+        if record:
+            C1[k, alive] = h
+            GG[k, alive] = G
+            Z[k, live] = zs
+            LAM[k, live] = lam[ok]
+            ACT[k, live] = act[ok]
+            Gs = G if all_ok else G[ok]
+            E[k, live] = (h if all_ok else h[ok]) - np.einsum("bpn,bn->bp", Gs, zs)
+        u = zs[:, : dyn.n_u]
         if scenario.reward is not None:
             R[k, live] = scenario.reward(t, xs, u)
         x_next = dyn.step(t, xs, u, dt)
-        x = np.full((B, dyn.n_x), np.nan)
-        x[live] = x_next
-        X[k + 1, live] = x_next
+        if live.size == B:
+            x = x_next
+        else:
+            x = np.full((B, dyn.n_x), np.nan)
+            x[live] = x_next
+        if record:
+            X[k + 1, live] = x_next
         alive = live
     tgrid = t0 + dt * np.arange(steps + 1)
     return Rollout(tgrid, X, Z, LAM, ACT, E, C1, GG, R, ST, tti, theta, steps)

@@ -74,8 +74,7 @@ def rollout_jacobians(scenario: Scenario, roll: Rollout, b: int = 0) -> RolloutJ
     if T > 0:
         z = roll.z[:T, b]
         P = np.broadcast_to(ctrl.P(), (T, ctrl.n_z, ctrl.n_z))
-        S = kkt.jvp(P, roll.G[:T, b], z, roll.lam[:T, b], roll.active[:T, b], None, dq, dG,
-                    dh[:T])
+        S = kkt.jvp(P, roll.G[:T, b], z, roll.lam[:T, b], roll.active[:T, b], None, dq, dG, dh[:T])
         M, N = S[:, :, :n_x], S[:, :, n_x:]
         us = z[:, :n_u]
 

@@ -102,8 +102,13 @@ def cell_values(points: Sequence[Sequence[float]], index: int) -> tuple[float, .
 def columns_for(config: ExperimentConfig) -> list[str]:
     names = list(config.sweep.axes) if config.sweep else []
     has_reward = build_scenario(config).reward is not None
-    return [*names, "time_to_infeasibility", "feasible",
-            *(["reward_sum"] if has_reward else []), "status"]
+    return [
+        *names,
+        "time_to_infeasibility",
+        "feasible",
+        *(["reward_sum"] if has_reward else []),
+        "status",
+    ]
 
 
 # -- evaluating a chunk --------------------------------------------------------------------------
@@ -129,8 +134,19 @@ def evaluate_cells(config: ExperimentConfig, indices: Sequence[int]) -> list[lis
         theta = sc.theta_from({targets[i].rsplit(".", 1)[1]: vals[i] for i in param_axes})
         cells.append((cfg, sc, theta))
         online = cfg.adaptation.method == "rfggd" and cfg.adaptation.horizon > 0
-        gkey = (pos,) if online else (sc.controller, cfg.dt, cfg.steps, sc.t0,
-                                      cfg.controller.backend, type(sc.reward), repr(sc.reward))
+        gkey = (
+            (pos,)
+            if online
+            else (
+                sc.controller,
+                cfg.dt,
+                cfg.steps,
+                sc.t0,
+                cfg.controller.backend,
+                type(sc.reward),
+                repr(sc.reward),
+            )
+        )
         groups.setdefault(gkey, []).append(pos)
     out: list[list[str] | None] = [None] * len(values)
     for members in groups.values():
@@ -142,11 +158,14 @@ def evaluate_cells(config: ExperimentConfig, indices: Sequence[int]) -> list[lis
             from rfggd_cli.online import run_online
 
             sc_cell = cells[members[0]][1]
-            res = run_online(sc_cell, cfg.steps, cfg.adaptation.horizon, adapt_settings(cfg),
-                             theta0=thetas[0])
+            res = run_online(
+                sc_cell, cfg.steps, cfg.adaptation.horizon, adapt_settings(cfg), theta0=thetas[0]
+            )
             summaries = [_summary(res.roll, 0, sc_cell.reward is not None)]
         else:
-            roll = rollout(sc, thetas, cfg.steps, x0=x0s, backend=cfg.controller.backend)
+            roll = rollout(
+                sc, thetas, cfg.steps, x0=x0s, backend=cfg.controller.backend, record=False
+            )
             summaries = [_summary(roll, b, sc.reward is not None) for b in range(len(members))]
         for m, summ in zip(members, summaries, strict=True):
             out[m] = [format_cell(v) for v in (*values[m], *summ)]
@@ -179,8 +198,11 @@ def _plan(config: ExperimentConfig) -> dict[str, Any]:
     data.get("sweep", {}).pop("workers", None)
     digest = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
     assert config.sweep is not None
-    return {"config_sha256": digest, "cells": config.sweep.n_cells(),
-            "chunk_size": config.sweep.chunk_size}
+    return {
+        "config_sha256": digest,
+        "cells": config.sweep.n_cells(),
+        "chunk_size": config.sweep.chunk_size,
+    }
 
 
 def _lines(rows: list[list[str]]) -> str:
@@ -201,8 +223,10 @@ def _check_resume(out_dir: Path, plan: dict[str, Any]) -> None:
     except (OSError, ValueError):
         raise ConfigError(f"{p}: unreadable sweep plan; rerun with --overwrite") from None
     if old != plan:
-        raise ConfigError(f"{out_dir}: --resume: this directory holds a sweep of a different config "
-                          "(or chunk size); rerun with --overwrite or another --out")
+        raise ConfigError(
+            f"{out_dir}: --resume: this directory holds a sweep of a different config "
+            "(or chunk size); rerun with --overwrite or another --out"
+        )
 
 
 # -- the sweep -----------------------------------------------------------------------------------
@@ -261,8 +285,9 @@ def run_sweep(
             _run_on_dask(config, chunks, todo, finish, scheduler=scheduler, workers=workers)
     rows = [r for i in range(len(chunks)) for r in done[i]]
     result = SweepResult(_metrics(config, columns, rows), columns, rows, out_dir)
-    result.metrics.update(computed_chunks=len(todo), resumed_chunks=resumed,
-                          chunk_size=cs, chunks=len(chunks))
+    result.metrics.update(
+        computed_chunks=len(todo), resumed_chunks=resumed, chunk_size=cs, chunks=len(chunks)
+    )
     if out_dir is not None:
         write_text_atomic(out_dir / "heatmap.csv", header + _lines(rows))
         result.metrics["wall_seconds"] = time.perf_counter() - start
@@ -293,13 +318,20 @@ def _run_on_dask(config, chunks, todo, finish, *, scheduler, workers) -> None:
             except (OSError, TimeoutError) as exc:
                 raise ConfigError(f"--scheduler: cannot reach {scheduler}: {exc}") from None
         else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
             client = Client(cluster)
         with client:
             futures = {
-                client.submit(_chunk_task, data, chunks[i], key=f"rfggd-chunk-{i}-{id(data)}",
-                              retries=3, pure=False): i
+                client.submit(
+                    _chunk_task,
+                    data,
+                    chunks[i],
+                    key=f"rfggd-chunk-{i}-{id(data)}",
+                    retries=3,
+                    pure=False,
+                ): i
                 for i in todo
             }
             for fut in as_completed(futures):
@@ -333,18 +365,32 @@ def _metrics(config: ExperimentConfig, columns: list[str], rows: list[list[str]]
     }
 
 
-def parameter_heatmap(config: ExperimentConfig, scenario) -> tuple[list[str], list[list[str]]]:
+def parameter_heatmap(
+    config: ExperimentConfig, scenario, points: np.ndarray | None = None
+) -> tuple[list[str], list[list[str]]]:
     """The time-to-infeasibility map over a two-parameter scenario's parameters (the background
-    of the iterates figure): the config's sweep if its axes are exactly the parameters, else a
-    50 × 50 grid over [0.1, 5] (1/s) for each."""
+    of the iterates figure): the config's sweep if its axes are exactly the parameters and cover
+    ``points`` (n, 2) (the iterates), else a 60 × 60 log-spaced grid from 0.05 to the upper
+    parameter bound (1/Δt for rates)."""
     names = list(scenario.param_names)
     data = config_to_dict(config)
     sweep = data.get("sweep")
-    if not sweep or list(sweep.get("axes", {})) != names:
-        data["sweep"] = {"axes": {n: {"start": 0.1, "stop": 5.0, "num": 50} for n in names}}
+    covers = bool(sweep) and list(sweep.get("axes", {})) == names
+    if covers and points is not None and config.sweep is not None:
+        for k, n in enumerate(names):
+            pts = config.sweep.axes[n].points()
+            covers &= bool(min(pts) <= points[:, k].min() and points[:, k].max() <= max(pts))
+    if not covers:
+        data["sweep"] = {
+            "axes": {
+                n: {"start": 0.05, "stop": float(scenario.bounds[k, 1]), "num": 60, "scale": "log"}
+                for k, n in enumerate(names)
+            }
+        }
     data["sweep"]["chunk_size"] = 10**6
     data["sweep"].pop("scheduler", None)
     data["sweep"].pop("workers", None)
+    data["sweep"].pop("max_cells", None)
     data["adaptation"] = {"method": "none"}
     cfg = parse_config(data)
     assert cfg.sweep is not None
@@ -352,5 +398,4 @@ def parameter_heatmap(config: ExperimentConfig, scenario) -> tuple[list[str], li
     return columns_for(cfg), rows
 
 
-__all__ = ["SweepResult", "cell_values", "evaluate_cells", "grid", "parameter_heatmap",
-           "run_sweep"]
+__all__ = ["SweepResult", "cell_values", "evaluate_cells", "grid", "parameter_heatmap", "run_sweep"]

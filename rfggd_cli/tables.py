@@ -66,11 +66,31 @@ def trajectory_table(
 
 def iterations_table(scenario: Scenario, history: Sequence[Candidate]) -> Table:
     """One row per evaluated candidate (iteration 0: the initial θ)."""
-    cols = ["iteration", "candidate", *scenario.param_names, "time_to_infeasibility", "case",
-            "accepted", "trust_radius", "objective", "reward_sum", "infeasibility"]
+    cols = [
+        "iteration",
+        "candidate",
+        *scenario.param_names,
+        "time_to_infeasibility",
+        "case",
+        "accepted",
+        "trust_radius",
+        "objective",
+        "reward_sum",
+        "infeasibility",
+    ]
     rows = [
-        [c.iteration, c.candidate, *map(float, c.theta), c.time_to_infeasibility, c.case,
-         c.accepted, c.trust_radius, c.objective, c.reward_sum, c.infeasibility]
+        [
+            c.iteration,
+            c.candidate,
+            *map(float, c.theta),
+            c.time_to_infeasibility,
+            c.case,
+            c.accepted,
+            c.trust_radius,
+            c.objective,
+            c.reward_sum,
+            c.infeasibility,
+        ]
         for c in history
     ]
     return cols, rows

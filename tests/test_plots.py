@@ -24,31 +24,10 @@ C, X0, DT, STEPS = 0.3, 0.5, 0.01, 150
 CAR_INFO = {"c": C, "x0": X0, "gap_closes_at": 1 / (1 - C)}
 LF_INFO = {"fov_deg": 60.0, "s_min": 0.3, "s_max": 3.0}
 LF_COLUMNS = [
-    "step",
-    "t",
-    "x",
-    "y",
-    "psi",
-    "leader_x",
-    "leader_y",
-    "v",
-    "omega",
-    "delta",
-    "h1",
-    "h2",
-    "h3",
-    "V",
-    "margin_0",
-    "margin_1",
-    "margin_2",
-    "margin_3",
-    "reward",
-    "k",
-    "alpha1",
-    "alpha2",
-    "alpha3",
-    "feasible",
-]
+    "step", "t", "x", "y", "psi", "leader_x", "leader_y", "v", "omega", "delta", "h1",
+    "h2", "h3", "V", "margin_0", "margin_1", "margin_2", "margin_3", "reward", "k",
+    "alpha1", "alpha2", "alpha3", "feasible",
+]  # fmt: skip
 
 
 # -- synthetic artifacts ---------------------------------------------------------------------
@@ -77,20 +56,9 @@ def car_tti(a: float, b: float, x0: float = X0) -> int:
 
 
 CAR_COLUMNS = [
-    "step",
-    "t",
-    "x",
-    "u",
-    "h1",
-    "h2",
-    "margin_0",
-    "margin_1",
-    "a",
-    "b",
-    "feasible",
-    "rear",
-    "front",
-]
+    "step", "t", "x", "u", "h1", "h2", "margin_0", "margin_1", "a", "b", "feasible",
+    "rear", "front",
+]  # fmt: skip
 
 
 def write_car_trajectory(path: Path, a: float, b: float) -> Path:
@@ -306,6 +274,15 @@ def test_accepted_rows_form_the_path(tmp_path: Path) -> None:
     assert len(rejected) == 2
 
 
+def test_iterates_far_beyond_the_map_get_a_log_axis() -> None:
+    edges = np.linspace(0.05, 5.05, 31)
+    assert plots._needs_log(np.array([3.0, 8.0, 40.0, 100.0]), edges)
+    assert not plots._needs_log(np.array([3.0, 3.4, 4.2]), edges)
+    assert not plots._needs_log(np.array([3.0, 100.0]), np.linspace(-0.1, 5.0, 31))
+    assert plots._needs_log(np.array([3.0, 100.0, np.nan]), None)
+    assert not plots._needs_log(np.array([3.0, 4.2]), None)
+
+
 # -- leader-follower -------------------------------------------------------------------------
 
 
@@ -362,7 +339,7 @@ def test_redraw_car_adaptation_run(tmp_path: Path) -> None:
     )  # fmt: skip
     write_json_atomic(tmp_path / "metrics.json", metrics)
     assert names_of(plots.redraw(tmp_path)) == [
-        "iterates.png", "tti_vs_iteration.png", "trajectory.png"
+        "iterates.png", "trajectory.png", "tti_vs_iteration.png"
     ]  # fmt: skip
 
 
@@ -383,13 +360,9 @@ def test_redraw_leader_follower_run(tmp_path: Path) -> None:
 
 def test_redraw_compare_directory(tmp_path: Path) -> None:
     columns = [
-        "horizon",
-        "feasible_steps",
-        "reward_sum",
-        "reward_mean",
-        "min_barrier",
+        "horizon", "feasible_steps", "reward_sum", "reward_mean", "min_barrier",
         "wall_seconds",
-    ]
+    ]  # fmt: skip
     write_csv_atomic(
         tmp_path / "compare.csv", columns,
         [[h, 199, 10.0 + h, 0.05, 0.1, 1.0] for h in (0, 5, 30)],
@@ -408,4 +381,11 @@ def test_redraw_compare_directory(tmp_path: Path) -> None:
 
 def test_redraw_empty_directory_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no artifacts to plot"):
+        plots.redraw(tmp_path)
+
+
+def test_redraw_unknown_scenario_is_a_config_error(tmp_path: Path) -> None:
+    write_csv_atomic(tmp_path / "trajectory.csv", ["step", "t", "z"], [[0, 0.0, 1.0]])
+    write_json_atomic(tmp_path / "metrics.json", {"scenario": "pendulum", "max_steps": 1})
+    with pytest.raises(ConfigError, match="pendulum"):
         plots.redraw(tmp_path)

@@ -1,4 +1,4 @@
-"""Rollout sensitivities ∂e_k/∂θ, ∂R/∂θ, ∂C1/∂θ: vs central differences and vs reverse-mode autograd."""
+"""Rollout sensitivities ∂e/∂θ, ∂R/∂θ, ∂C1/∂θ vs central differences and reverse-mode autograd."""
 
 from __future__ import annotations
 

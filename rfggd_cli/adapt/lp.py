@@ -49,7 +49,12 @@ class DirectionLP:
             raise SolverError(f"feasible-direction LP failed: {exc}") from exc
         if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.d.value is None:
             raise SolverError(f"feasible-direction LP ended with status {self.problem.status}")
-        return np.clip(np.asarray(self.d.value, dtype=float), self.lo.value, hi)
+        d = np.clip(np.asarray(self.d.value, dtype=float), self.lo.value, hi)
+        # an interior-point solution sits ~1e-8 inside an active bound: put it on the bound
+        for bound in (self.lo.value, hi):
+            near = np.abs(d - bound) <= 1e-6 * (1.0 + np.abs(bound))
+            d = np.where(near, bound, d)
+        return d
 
 
 def linearised_rows(

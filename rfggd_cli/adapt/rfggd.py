@@ -112,8 +112,14 @@ class Assessment:
     direction: np.ndarray | None = None  # c of the LP
 
 
-def evaluate(scenario: Scenario, theta: np.ndarray, steps: int, *, x0: np.ndarray | None = None,
-             t0: float | None = None) -> Assessment:
+def evaluate(
+    scenario: Scenario,
+    theta: np.ndarray,
+    steps: int,
+    *,
+    x0: np.ndarray | None = None,
+    t0: float | None = None,
+) -> Assessment:
     """Roll out θ and score it: horizon T, case, infeasibility at the failing step, reward."""
     roll = rollout(scenario, theta, steps, x0=x0, t0=t0)
     T = int(roll.time_to_infeasibility[0])
@@ -135,8 +141,14 @@ def differentiate(scenario: Scenario, a: Assessment) -> Assessment:
     return a
 
 
-def assess(scenario: Scenario, theta: np.ndarray, steps: int, *, x0: np.ndarray | None = None,
-           t0: float | None = None) -> Assessment:
+def assess(
+    scenario: Scenario,
+    theta: np.ndarray,
+    steps: int,
+    *,
+    x0: np.ndarray | None = None,
+    t0: float | None = None,
+) -> Assessment:
     """evaluate + differentiate."""
     return differentiate(scenario, evaluate(scenario, theta, steps, x0=x0, t0=t0))
 
@@ -192,7 +204,7 @@ class RFGGD:
         path = [theta.copy()]
         reason = "iteration limit"
         it = 0
-        for it in range(1, s.iterations + 1):  # noqa: B007 - `it` is reported after the loop
+        for it in range(1, s.iterations + 1):
             if cur.case == 1 and self.scenario.reward is None:
                 reason, it = "feasible on the whole horizon, no reward to improve", it - 1
                 break
@@ -230,5 +242,15 @@ class RFGGD:
         return AdaptResult(hist, theta, cur.roll, initial, it, reason, path)
 
     def _record(self, it, k, theta, a: Assessment, accepted, radius, obj) -> Candidate:
-        return Candidate(it, k, np.asarray(theta, dtype=float).copy(), a.T, a.case, accepted,
-                         float(radius), obj, a.reward, a.infeasibility)
+        return Candidate(
+            it,
+            k,
+            np.asarray(theta, dtype=float).copy(),
+            a.T,
+            a.case,
+            accepted,
+            float(radius),
+            obj,
+            a.reward,
+            a.infeasibility,
+        )

@@ -17,6 +17,7 @@ Algorithm
   problem, [[P, G_Aᵀ], [G_A, 0]] [z; λ_A] = [−q; h_A], is solved exactly and the result kept if it
   is primal feasible with λ_A ≥ 0. The returned point therefore satisfies the KKT conditions of
   the unregularised problem to rounding error; ρ never moves the solution.
+* **n = 1** (the car): the feasible set is an interval; solved in closed form.
 * **Unboundedness** (PSD P only): an iterate step d = z_{k+1} − z_k with Pd = 0, Gd ≤ 0, qᵀd < 0
   is a certificate (a recession direction of descent on a non-empty feasible set).
 
@@ -26,8 +27,16 @@ the Clarabel reference).
 
 from __future__ import annotations
 
+import os
+
+import numba
 import numpy as np
 from numba import njit, prange
+
+# numba's own work queue: OpenMP worker threads spin after each parallel region and take the
+# core from the Python thread that builds the next step's QPs (seen as 5x slower sweeps).
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "workqueue"
 
 OPTIMAL = 0
 INFEASIBLE = 1
@@ -338,10 +347,64 @@ def _is_recession_descent(P, q, G, d):
 
 
 @njit(cache=True)
+def _solve_1d(P, q, G, h, z, lam):
+    """n = 1 in closed form: the feasible set is an interval [lo, hi] (the car's LP).
+
+    Minimise ½Pz² + qz over it; the binding constraint carries λ = −(Pz + q)/g (one constraint
+    per side, the first of the tightest, so the multipliers are a basis as in the general path).
+    """
+    p = G.shape[0]
+    lo, hi = -np.inf, np.inf
+    ilo, ihi = -1, -1
+    for i in range(p):
+        lam[i] = 0.0
+        g = G[i, 0]
+        if g > 0.0:
+            b = h[i] / g
+            if b < hi:
+                hi, ihi = b, i
+        elif g < 0.0:
+            b = h[i] / g
+            if b > lo:
+                lo, ilo = b, i
+        elif h[i] < -1e-10 * (1.0 + abs(h[i])):
+            return INFEASIBLE  # 0 ≤ h_i violated
+    if lo > hi + 1e-10 * (1.0 + abs(lo) + abs(hi)):
+        return INFEASIBLE
+    a = 0.5 * (P[0, 0] + P[0, 0])
+    if a > 0.0:
+        zc = -q[0] / a
+    elif q[0] > 0.0:
+        zc = -np.inf
+    elif q[0] < 0.0:
+        zc = np.inf
+    else:
+        zc = lo if lo > -np.inf else (hi if hi < np.inf else 0.0)
+    if zc <= lo:
+        if lo == -np.inf:
+            return UNBOUNDED
+        z[0] = lo
+    elif zc >= hi:
+        if hi == np.inf:
+            return UNBOUNDED
+        z[0] = hi
+    else:
+        z[0] = zc
+    grad = a * z[0] + q[0]  # stationarity: grad + Σ λ_i g_i = 0
+    if grad < 0.0 and ihi >= 0 and z[0] == hi:
+        lam[ihi] = -grad / G[ihi, 0]
+    elif grad > 0.0 and ilo >= 0 and z[0] == lo:
+        lam[ilo] = -grad / G[ilo, 0]
+    return OPTIMAL
+
+
+@njit(cache=True)
 def solve_one(P, q, G, h, z, lam, act, max_outer):
     """Solve one QP; writes z, lam, act (active mask) and returns a status code."""
     n = P.shape[0]
     p = G.shape[0]
+    if n == 1:
+        return _solve_1d(P, q, G, h, z, lam)
     H = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -421,8 +484,9 @@ def _solve_and_mark(P, q, G, h, z, lam, act, max_outer, act_tol):
 @njit(cache=True)
 def _solve_range(P, q, G, h, z, lam, act, status, lo, hi, max_outer, act_tol):
     for b in range(lo, hi):
-        status[b] = _solve_and_mark(P[b], q[b], G[b], h[b], z[b], lam[b], act[b], max_outer,
-                                    act_tol)
+        status[b] = _solve_and_mark(
+            P[b], q[b], G[b], h[b], z[b], lam[b], act[b], max_outer, act_tol
+        )
 
 
 @njit(cache=True, parallel=True)
@@ -433,12 +497,14 @@ def _solve_parallel(P, q, G, h, z, lam, act, status, max_outer, nchunks, act_tol
         lo = c * size
         hi = min(B, lo + size)
         for b in range(lo, hi):
-            status[b] = _solve_and_mark(P[b], q[b], G[b], h[b], z[b], lam[b], act[b],
-                                        max_outer, act_tol)
+            status[b] = _solve_and_mark(
+                P[b], q[b], G[b], h[b], z[b], lam[b], act[b], max_outer, act_tol
+            )
 
 
-def solve_batch(P, q, G, h, *, max_outer: int = 200, parallel_threshold: int = 256,
-                act_tol: float = 1e-9):
+def solve_batch(
+    P, q, G, h, *, max_outer: int = 200, parallel_threshold: int = 256, act_tol: float = 1e-9
+):
     """Solve a batch (B, n, n), (B, n), (B, p, n), (B, p) of float64 C-contiguous arrays.
 
     Returns z (B, n), lam (B, p) (both NaN unless optimal), act (B, p) bool (the active set
@@ -455,3 +521,75 @@ def solve_batch(P, q, G, h, *, max_outer: int = 200, parallel_threshold: int = 2
     else:
         _solve_range(P, q, G, h, z, lam, act, status, 0, B, max_outer, act_tol)
     return z, lam, act, status
+
+
+@njit(cache=True)
+def _vjp_one(P, G, z, lam, act, v, dP, dq, dG, dh):
+    """Reverse-mode KKT sensitivity of one problem on its active set (see qp.kkt).
+
+    Solves [[P, G_Aᵀ], [G_A, 0]] [w_z; w_λ] = [v; 0]; returns False if that system is singular
+    (the caller then takes the least-squares path).
+    """
+    n = P.shape[0]
+    p = G.shape[0]
+    for i in range(n):
+        dq[i] = 0.0
+        for j in range(n):
+            dP[i, j] = 0.0
+    for i in range(p):
+        dh[i] = 0.0
+        for j in range(n):
+            dG[i, j] = 0.0
+    for j in range(n):
+        if not np.isfinite(z[j]):
+            return True  # no solution: zero gradient
+    m = 0
+    for i in range(p):
+        if act[i]:
+            m += 1
+    rows = np.empty(m, dtype=np.int64)
+    K = np.zeros((n + m, n + m))
+    rhs = np.zeros(n + m)
+    for i in range(n):
+        for j in range(n):
+            K[i, j] = 0.5 * (P[i, j] + P[j, i])
+        rhs[i] = v[i]
+    a = 0
+    for i in range(p):
+        if act[i]:
+            rows[a] = i
+            for j in range(n):
+                K[n + a, j] = G[i, j]
+                K[j, n + a] = G[i, j]
+            a += 1
+    w = np.empty(n + m)
+    if not _lu_solve(K, rhs, w):
+        return False
+    for i in range(n):
+        dq[i] = -w[i]
+        for j in range(n):
+            dP[i, j] = -0.5 * (w[i] * z[j] + z[i] * w[j])
+    for a in range(m):
+        i = rows[a]
+        wl = w[n + a]
+        dh[i] = wl
+        for j in range(n):
+            dG[i, j] = -(lam[i] * w[j] + wl * z[j])
+    return True
+
+
+@njit(cache=True)
+def vjp_batch(P, G, z, lam, act, v):
+    """Batched ``_vjp_one``; returns dP, dq, dG, dh and a mask of problems that need lstsq."""
+    B, n = z.shape
+    p = G.shape[1]
+    dP = np.empty((B, n, n))
+    dq = np.empty((B, n))
+    dG = np.empty((B, p, n))
+    dh = np.empty((B, p))
+    singular = np.zeros(B, dtype=np.bool_)
+    for b in range(B):
+        singular[b] = not _vjp_one(
+            P[b], G[b], z[b], lam[b], act[b], v[b], dP[b], dq[b], dG[b], dh[b]
+        )
+    return dP, dq, dG, dh, singular

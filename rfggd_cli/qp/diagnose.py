@@ -1,4 +1,4 @@
-r"""Infeasibility diagnosis (paper §V-B, Case 2): which constraints must be relaxed, and by how much.
+r"""Infeasibility diagnosis (paper §V-B, Case 2): which constraints to relax, and by how much.
 
 For an infeasible set {z : G z ≤ h} solve the minimum-slack problem
 

@@ -1,4 +1,4 @@
-r"""Implicit differentiation of the QP solution through its KKT conditions (OptNet, Amos & Kolter 2017).
+r"""Implicit differentiation of the QP solution through its KKT conditions (OptNet, 2017).
 
 At a solution z* with multipliers λ* and active set A = {i : λ*_i > τ}, the KKT conditions
 
@@ -73,8 +73,10 @@ def solve_kkt(K: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     if not bad.all():
         # guard against near-singular systems: the residual must be small
         res = np.abs(np.einsum("bij,bjk->bik", K, X) - R).max(axis=(1, 2))
-        scale = 1.0 + np.abs(R).max(axis=(1, 2)) + np.abs(K).max(axis=(1, 2)) * np.abs(X).max(
-            axis=(1, 2)
+        scale = (
+            1.0
+            + np.abs(R).max(axis=(1, 2))
+            + np.abs(K).max(axis=(1, 2)) * np.abs(X).max(axis=(1, 2))
         )
         cond_bad = ~(res <= 1e-8 * scale)
     bad = bad | cond_bad

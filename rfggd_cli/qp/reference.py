@@ -41,7 +41,11 @@ def solve_one_clarabel(
     st = sol.status
     S = clarabel.SolverStatus
     if st in (S.Solved, S.AlmostSolved):
-        return np.asarray(sol.x, dtype=float), np.maximum(np.asarray(sol.z, dtype=float), 0.0), OPTIMAL
+        return (
+            np.asarray(sol.x, dtype=float),
+            np.maximum(np.asarray(sol.z, dtype=float), 0.0),
+            OPTIMAL,
+        )
     nan_z, nan_l = np.full(n, np.nan), np.full(p, np.nan)
     if st in (S.PrimalInfeasible, S.AlmostPrimalInfeasible):
         return nan_z, nan_l, INFEASIBLE

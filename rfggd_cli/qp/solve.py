@@ -84,8 +84,12 @@ def _forward(
     Problems with non-finite data are not solved: status ``failed``.
     """
     finite = None
-    if not (np.isfinite(q).all() and np.isfinite(h).all() and np.isfinite(G).all()
-            and np.isfinite(P).all()):
+    if not (
+        np.isfinite(q).all()
+        and np.isfinite(h).all()
+        and np.isfinite(G).all()
+        and np.isfinite(P).all()
+    ):
         finite = (
             np.isfinite(P).all(axis=(1, 2))
             & np.isfinite(q).all(axis=1)
@@ -121,7 +125,7 @@ class _QPFunction(torch.autograd.Function):
     """z*(P, q, G, h) with the KKT backward of :mod:`rfggd_cli.qp.kkt`."""
 
     @staticmethod
-    def forward(ctx, P, q, G, h, backend):  # noqa: D102
+    def forward(ctx, P, q, G, h, backend):
         Pn, qn, Gn, hn = _np(P), _np(q), _np(G), _np(h)
         z, lam, status, active = _forward(Pn, qn, Gn, hn, backend)
         ctx.saved = (Pn, Gn, z, lam, active)
@@ -133,9 +137,15 @@ class _QPFunction(torch.autograd.Function):
         return zt, lt, st, at
 
     @staticmethod
-    def backward(ctx, gz, _gl, _gs, _ga):  # noqa: D102
+    def backward(ctx, gz, _gl, _gs, _ga):
         Pn, Gn, z, lam, active = ctx.saved
-        dP, dq, dG, dh = kkt.vjp(Pn, Gn, z, lam, active, _np(gz))
+        v = _np(gz)
+        dP, dq, dG, dh, singular = _kernels.vjp_batch(Pn, Gn, z, lam, active, v)
+        if singular.any():  # least-squares (minimum-norm) derivative, see qp.kkt
+            s = np.flatnonzero(singular)
+            ls = kkt.vjp(Pn[s], Gn[s], z[s], lam[s], active[s], v[s])
+            for full, part in zip((dP, dq, dG, dh), ls, strict=True):
+                full[s] = part
         out = [torch.from_numpy(a) for a in (dP, dq, dG, dh)]
         return (*out, None)
 
@@ -165,7 +175,9 @@ def solve_qp(
     if Pb.shape[1:] != (n, n):
         raise ValueError(f"P: expected shape (..., {n}, {n}) to match q, got {tuple(P.shape)}")
     if Gb.shape[1:] != (p, n):
-        raise ValueError(f"G: expected shape (..., {p}, {n}) to match h and q, got {tuple(G.shape)}")
+        raise ValueError(
+            f"G: expected shape (..., {p}, {n}) to match h and q, got {tuple(G.shape)}"
+        )
     B = max(Pb.shape[0], qb.shape[0], Gb.shape[0], hb.shape[0])
     for name, x in (("P", Pb), ("q", qb), ("G", Gb), ("h", hb)):
         if x.shape[0] not in (1, B):

@@ -34,8 +34,9 @@ def car_controller(c: float) -> CBFCLFQP:
     )
 
 
-def car_scenario(*, x0: float = 0.5, c: float = 0.3, dt: float = 0.01, a: float = 3.0,
-                 b: float = 1.0) -> Scenario:
+def car_scenario(
+    *, x0: float = 0.5, c: float = 0.3, dt: float = 0.01, a: float = 3.0, b: float = 1.0
+) -> Scenario:
     """The car scenario with rates a, b in 1/s."""
     return Scenario(
         name="car",
@@ -44,8 +45,12 @@ def car_scenario(*, x0: float = 0.5, c: float = 0.3, dt: float = 0.01, a: float 
         x0=np.array([x0]),
         theta0=np.array([a, b], dtype=float),
         bounds=rate_bounds(PARAMS, dt),
-        info={"c": c, "x0": x0, "gap_closes_at": 1.0 / (1.0 - c),
-              "max_feasible_steps": max_feasible_steps(c, dt)},
+        info={
+            "c": c,
+            "x0": x0,
+            "gap_closes_at": 1.0 / (1.0 - c),
+            "max_feasible_steps": max_feasible_steps(c, dt),
+        },
         extras=lambda t, x: {"rear": t, "front": 1.0 + c * t},
     )
 

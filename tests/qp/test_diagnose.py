@@ -20,10 +20,14 @@ def test_infeasible_pair_slacks_closed_form():
 
 def test_batched_diagnosis_singles_out_the_limiting_constraint():
     # 1) z ≤ 0, z ≥ 1 (both limiting); 2) feasible; 3) z ≤ 0, z ≥ 2, z ≤ 5 (the third is not)
-    G = torch.tensor([[[1.0], [-1.0], [0.0]], [[1.0], [-1.0], [0.0]], [[1.0], [-1.0], [1.0]]], dtype=T)
+    G = torch.tensor(
+        [[[1.0], [-1.0], [0.0]], [[1.0], [-1.0], [0.0]], [[1.0], [-1.0], [1.0]]], dtype=T
+    )
     h = torch.tensor([[0.0, -1.0, 1.0], [1.0, 0.0, 1.0], [0.0, -2.0, 5.0]], dtype=T)
     d = diagnose_infeasibility(G, h)
-    np.testing.assert_allclose(d.slacks.numpy(), [[0.5, 0.5, 0], [0, 0, 0], [1.0, 1.0, 0]], atol=1e-10)
+    np.testing.assert_allclose(
+        d.slacks.numpy(), [[0.5, 0.5, 0], [0, 0, 0], [1.0, 1.0, 0]], atol=1e-10
+    )
     idx = limiting_constraints(G, h)
     assert [list(i) for i in idx] == [[0, 1], [], [0, 1]]
 

@@ -1,4 +1,4 @@
-"""Gradients of the QP layer: gradcheck, finite differences of Clarabel, closed forms, cvxpylayers."""
+"""QP layer gradients: gradcheck, differences of Clarabel, closed forms, cvxpylayers."""
 
 from __future__ import annotations
 
@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from rfggd_cli.qp import solve_qp
-from rfggd_cli.qp import kkt
+from rfggd_cli.qp import kkt, solve_qp
 from tests import reference
 
 T = torch.float64
@@ -51,7 +50,9 @@ def test_gradcheck_lp_vertex_and_batch():
     probs = [planted_problem(rng, 3, 6, 3, lp=True) for _ in range(4)]
     P, q, G, h = (t(np.stack([pr[i] for pr in probs]), True) for i in range(4))
     sol = solve_qp(P, q, G, h)
-    np.testing.assert_allclose(sol.z.detach().numpy(), np.stack([pr[4] for pr in probs]), atol=1e-10)
+    np.testing.assert_allclose(
+        sol.z.detach().numpy(), np.stack([pr[4] for pr in probs]), atol=1e-10
+    )
     f = lambda q, G, h: solve_qp(P.detach(), q, G, h).z  # noqa: E731
     assert torch.autograd.gradcheck(f, (q, G, h), eps=1e-6, atol=1e-7)
 
@@ -137,7 +138,11 @@ def test_jvp_agrees_with_vjp():
     sol = solve_qp(t(P), t(q), t(G), t(h))
     lam = sol.lam.numpy()[None]
     act = sol.active.numpy()[None]
-    dq, dG, dh = rng.normal(size=(1, 3, 1)), rng.normal(size=(1, 5, 3, 1)), rng.normal(size=(1, 5, 1))
+    dq, dG, dh = (
+        rng.normal(size=(1, 3, 1)),
+        rng.normal(size=(1, 5, 3, 1)),
+        rng.normal(size=(1, 5, 1)),
+    )
     dP = rng.normal(size=(1, 3, 3, 1))
     dz = kkt.jvp(P[None], G[None], z[None], lam, act, dP, dq, dG, dh)[0, :, 0]
     v = rng.normal(size=3)

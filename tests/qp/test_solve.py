@@ -29,7 +29,7 @@ def t(a):
 def test_fast_path_matches_clarabel_unbatched(seed, n, p, kind):
     P, q, G, h = random_problem(np.random.default_rng(seed), n, p, kind)
     sol = solve_qp(t(P), t(q), t(G), t(h))
-    z_ref, lam_ref, status = cvxpy_clarabel(P, q, G, h)
+    z_ref, _lam_ref, status = cvxpy_clarabel(P, q, G, h)
     assert status == "optimal"
     assert sol.status == "optimal" and bool(sol.feasible)
     np.testing.assert_allclose(sol.z.numpy(), z_ref, atol=1e-7, rtol=0)

@@ -1,0 +1,1 @@
+"""Benchmarks (``make bench``): rfggd vs cvxpylayers and plain cvxpy + Clarabel, one process."""

@@ -1,0 +1,337 @@
+"""``python -m bench``: every benchmark of DESIGN.md §7, printed as one table.
+
+Each row times rfggd and a reference on the same problems in this process; ratios are
+reference / rfggd. "projected" references are timed on a sample and scaled linearly (noted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+import warnings
+
+import numpy as np
+
+warnings.filterwarnings("ignore")
+
+
+def _median_time(fn, repeats: int) -> float:
+    fn()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def cbf_clf_qp(B: int, seed: int = 0):
+    """Random CBF-CLF-QPs of the leader-follower shape: z = (v, ω, δ), 3 CBF rows + 1 CLF row."""
+    rng = np.random.default_rng(seed)
+    P = np.diag([2.0, 2.0, 200.0])
+    G = rng.normal(size=(B, 4, 3))
+    G[:, :3, 2] = 0.0
+    G[:, 3, 2] = -1.0
+    h = np.abs(rng.normal(size=(B, 4))) * 0.5 + 0.1
+    h[:, 3] = rng.normal(size=B) * 0.5
+    q = rng.normal(size=(B, 3)) * 0.5
+    q[:, 2] = 0.0
+    return P, q, G, h
+
+
+def bench_single_qp(rows):
+    import cvxpy as cp
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    from rfggd_cli.qp import solve_qp
+
+    P, q, G, h = cbf_clf_qp(1)
+    Pt = torch.tensor(P)
+    args = [torch.tensor(a[0], requires_grad=True) for a in (q, G, h)]
+
+    def ours():
+        z = solve_qp(Pt, *args).z
+        z.sum().backward()
+
+    z = cp.Variable(3)
+    qp, Gp, hp = cp.Parameter(3), cp.Parameter((4, 3)), cp.Parameter(4)
+    prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, P) + qp @ z), [Gp @ z <= hp])
+    layer = CvxpyLayer(prob, parameters=[qp, Gp, hp], variables=[z])
+
+    def layers():
+        (zz,) = layer(*args)
+        zz.sum().backward()
+
+    qp.value, Gp.value, hp.value = q[0], G[0], h[0]
+
+    def plain():
+        prob.solve(solver=cp.CLARABEL)
+
+    t_ours = _median_time(ours, 300)
+    t_layer = _median_time(layers, 200)
+    t_plain = _median_time(plain, 200)
+    rows.append(
+        (
+            "one CBF-CLF-QP fwd+bwd (median of 300)",
+            t_ours,
+            "<= 0.3 ms",
+            f"cvxpylayers {t_layer * 1e3:.2f} ms ({t_layer / t_ours:.0f}x); "
+            f"cvxpy+Clarabel fwd only {t_plain * 1e3:.2f} ms ({t_plain / t_ours:.0f}x)",
+        )
+    )
+
+
+def bench_batch_qp(rows, B=10_000):
+    import cvxpy as cp
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    from rfggd_cli.qp import solve_qp
+
+    P, q, G, h = cbf_clf_qp(B)
+    Pt = torch.tensor(P)
+    args = [torch.tensor(a, requires_grad=True) for a in (q, G, h)]
+
+    def ours():
+        z = solve_qp(Pt, *args).z
+        z.sum().backward()
+
+    t_ours = _median_time(ours, 7)
+    n_ref = 300
+    z = cp.Variable(3)
+    qp, Gp, hp = cp.Parameter(3), cp.Parameter((4, 3)), cp.Parameter(4)
+    prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, P) + qp @ z), [Gp @ z <= hp])
+    layer = CvxpyLayer(prob, parameters=[qp, Gp, hp], variables=[z])
+    sub = [a[:n_ref].detach().clone().requires_grad_(True) for a in args]
+
+    def layers():
+        (zz,) = layer(*sub)
+        zz.sum().backward()
+
+    t_layer = _median_time(layers, 3) * B / n_ref
+
+    def plain():
+        for b in range(n_ref):
+            qp.value, Gp.value, hp.value = q[b], G[b], h[b]
+            prob.solve(solver=cp.CLARABEL)
+
+    t_plain = _median_time(plain, 1) * B / n_ref
+    rows.append(
+        (
+            f"batch of {B:,} CBF-CLF-QPs fwd+bwd",
+            t_ours,
+            "<= 0.1 s",
+            f"cvxpylayers {t_layer:.2f} s projected from {n_ref} ({t_layer / t_ours:.0f}x); "
+            f"cvxpy+Clarabel fwd {t_plain:.2f} s projected ({t_plain / t_ours:.0f}x)",
+        )
+    )
+
+
+def bench_car_heatmap(rows, n=100):
+    import cvxpy as cp
+
+    from rfggd_cli.config import parse_config
+    from rfggd_cli.sweep import run_sweep
+
+    cfg = parse_config(
+        {
+            "scenario": "car",
+            "dt": 0.01,
+            "steps": 150,
+            "car": {"x0": 0.5, "c": 0.3},
+            "sweep": {
+                "axes": {
+                    "a": {"start": 0.1, "stop": 5.0, "num": n},
+                    "b": {"start": 0.1, "stop": 5.0, "num": n},
+                }
+            },
+        }
+    )
+    run_sweep(
+        parse_config(
+            {
+                **cfg.model_dump(exclude_none=True),
+                "sweep": {"axes": {"a": {"values": [1.0]}, "b": {"values": [1.0]}}},
+            }
+        )
+    )
+    t_ours = _median_time(lambda: run_sweep(cfg), 3)
+    # reference: each cell rolled out with the LP solved by cvxpy + Clarabel at every step
+    u = cp.Variable(1)
+    lo, hi = cp.Parameter(), cp.Parameter()
+    prob = cp.Problem(cp.Maximize(u[0]), [u[0] >= lo, u[0] <= hi])
+    rng = np.random.default_rng(0)
+    cells = rng.uniform(0.1, 5.0, size=(10, 2))
+    t = time.perf_counter()
+    for a, b in cells:
+        x = 0.5
+        for k in range(150):
+            tk = 0.01 * k
+            lo.value, hi.value = 1 - a * (x - tk), 0.3 + b * (1 + 0.3 * tk - x)
+            prob.solve(solver=cp.CLARABEL)
+            if prob.status != cp.OPTIMAL:
+                break
+            x += 0.01 * float(u.value[0])
+    t_ref = (time.perf_counter() - t) * n * n / len(cells)
+    rows.append(
+        (
+            f"car heatmap {n}x{n} grid x 150 steps",
+            t_ours,
+            "<= 2 s, >= 1000x",
+            f"cvxpy+Clarabel per cell {t_ref:.0f} s projected from {len(cells)} cells "
+            f"({t_ref / t_ours:.0f}x)",
+        )
+    )
+
+
+def _original_style_iteration(steps: int) -> float:
+    """One iteration the way the original code does it: a CvxpyLayer built at every step,
+    rollout through it, backward to θ. Returns seconds for ``steps`` steps."""
+    import cvxpy as cp
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    theta = torch.tensor([3.0, 1.0], requires_grad=True)
+    x = torch.tensor(0.5, dtype=torch.float64)
+    t0 = time.perf_counter()
+    total = 0.0
+    for k in range(steps):
+        tk = 0.01 * k
+        u = cp.Variable(1)
+        lo, hi = cp.Parameter(), cp.Parameter()
+        prob = cp.Problem(cp.Maximize(u[0]), [u[0] >= lo, u[0] <= hi])
+        layer = CvxpyLayer(prob, parameters=[lo, hi], variables=[u])
+        lo_t = 1 - theta[0] * (x - tk)
+        hi_t = 0.3 + theta[1] * (1 + 0.3 * tk - x)
+        (uu,) = layer(lo_t, hi_t)
+        x = x + 0.01 * uu[0]
+        total = total + x
+    total.backward()
+    return time.perf_counter() - t0
+
+
+def bench_car_rfggd(rows):
+    from rfggd_cli.adapt import RFGGD, AdaptSettings
+    from rfggd_cli.adapt.rfggd import assess, evaluate
+    from rfggd_cli.scenarios.car import car_scenario
+
+    sc = car_scenario()
+    theta = np.array([3.0, 1.0])
+    opt = RFGGD(sc, 150, AdaptSettings())
+
+    def one_iteration():
+        a = assess(sc, theta, 150)  # rollout + all gradients + diagnosis
+        d = opt.direction(a, theta, 5.0)  # LP
+        evaluate(sc, theta + d, 150)  # verification re-roll
+
+    t_it = _median_time(one_iteration, 30)
+    t_run = _median_time(lambda: RFGGD(sc, 150, AdaptSettings()).run(theta), 5)
+    res = RFGGD(sc, 150, AdaptSettings()).run(theta)
+    n_ref = 20
+    t_ref = _original_style_iteration(n_ref) * 150 / n_ref
+    rows.append(
+        (
+            "car RFGGD: one iteration (150 steps, median)",
+            t_it,
+            "<= 50 ms",
+            f"original-style CvxpyLayer per step {t_ref:.2f} s projected from {n_ref} steps "
+            f"({t_ref / t_it:.0f}x)",
+        )
+    )
+    rows.append(
+        (
+            f"car RFGGD: whole run ({res.iterations} iterations, stop: {res.stop_reason}; "
+            f"{res.initial_time_to_infeasibility} -> {res.final_time_to_infeasibility})",
+            t_run,
+            "<= 2 s (20 iterations)",
+            f"original-style 20 iterations {20 * t_ref:.0f} s projected "
+            f"({20 * t_ref / t_run:.0f}x)",
+        )
+    )
+
+
+def bench_leader_follower(rows, steps=1000, horizon=30):
+    import cvxpy as cp
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    from rfggd_cli.config import parse_config
+    from rfggd_cli.experiment import run_experiment
+
+    cfg = parse_config(
+        {
+            "scenario": "leader_follower",
+            "dt": 0.01,
+            "steps": steps,
+            "adaptation": {
+                "method": "rfggd",
+                "horizon": horizon,
+                "trust_radius": 0.05,
+                "trust_radius_max": 1.0,
+                "trust_radius_min": 1e-3,
+            },
+        }
+    )
+    t = time.perf_counter()
+    res = run_experiment(cfg)
+    t_ours = time.perf_counter() - t
+    # reference step: a CvxpyLayer of the follower's QP built and solved with backward, as the
+    # original code does at every look-ahead step; a run needs (2H + 1) such steps per control step
+    P = np.diag([2.0, 2.0, 200.0])
+    _, _q, G, h = cbf_clf_qp(1)
+    n_ref = 20
+    t0 = time.perf_counter()
+    for _ in range(n_ref):
+        z = cp.Variable(3)
+        Gp, hp = cp.Parameter((4, 3)), cp.Parameter(4)
+        prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, P)), [Gp @ z <= hp])
+        layer = CvxpyLayer(prob, parameters=[Gp, hp], variables=[z])
+        Gt = torch.tensor(G[0], requires_grad=True)
+        (zz,) = layer(Gt, torch.tensor(h[0]))
+        zz.sum().backward()
+    per_step = (time.perf_counter() - t0) / n_ref
+    t_ref = per_step * steps * (2 * horizon + 1)
+    m = res.metrics
+    rows.append(
+        (
+            f"leader-follower {steps} steps, H = {horizon} online "
+            f"(feasible {m['time_to_infeasibility']}/{steps}, reward mean "
+            f"{m['reward_mean']:.4f})",
+            t_ours,
+            "<= 20 s",
+            f"cvxpylayers step {per_step * 1e3:.1f} ms -> {t_ref:.0f} s projected "
+            f"({t_ref / t_ours:.0f}x)",
+        )
+    )
+
+
+BENCHES = {
+    "qp": bench_single_qp,
+    "batch": bench_batch_qp,
+    "heatmap": bench_car_heatmap,
+    "rfggd": bench_car_rfggd,
+    "leader_follower": bench_leader_follower,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
+    parser.add_argument("only", nargs="*", choices=[*BENCHES, []], help="benchmarks to run")
+    args = parser.parse_args(argv)
+    rows: list[tuple] = []
+    for name in args.only or BENCHES:
+        print(f"running {name} ...", file=sys.stderr, flush=True)
+        BENCHES[name](rows)
+    width = max(len(r[0]) for r in rows)
+    print(f"{'benchmark':<{width}}  {'rfggd':>10}  {'target':<22}  reference (same process)")
+    for name, t, target, ref in rows:
+        shown = f"{t * 1e3:.3f} ms" if t < 1 else f"{t:.3f} s"
+        print(f"{name:<{width}}  {shown:>10}  {target:<22}  {ref}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -42,6 +42,7 @@ class RunResult:
     out_dir: Path | None
     roll: Rollout
     adaptation: AdaptResult | None = None
+    theta_path: np.ndarray | None = None  # per-step θ of an online adaptation (steps, n_θ)
     files: list[Path] = field(default_factory=list)
 
     def summary_lines(self) -> list[str]:
@@ -130,7 +131,7 @@ def run_experiment(
     else:
         roll, extra = rollout(scenario, theta0, config.steps, backend=config.controller.backend), {}
     metrics = base_metrics(config, scenario, roll) | extra
-    result = RunResult(metrics, out_dir, roll, adapted)
+    result = RunResult(metrics, out_dir, roll, adapted, theta_path)
     if out_dir is None:
         metrics["wall_seconds"] = time.perf_counter() - start
         return result

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfggd_cli.adapt.rfggd import RFGGD, AdaptSettings, assess, better, evaluate
+from rfggd_cli.adapt.rfggd import RFGGD, AdaptSettings, assess, better, evaluate_many
 from rfggd_cli.progress import progress_bar
 from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.scenarios.base import Scenario
@@ -100,17 +100,23 @@ def _adapt_once(opt: RFGGD, scenario: Scenario, theta, x, t, horizon, radius, s:
     if s.variant != "verified":
         new, _ = opt._paper_step(cur, theta)
         return new, radius, 1, 0
-    rejected = 0
-    for _ in range(MAX_TRIES):
-        d = opt.direction(cur, theta, radius)
+    # the backtracking sequence Δ, Δ·shrink, Δ·shrink², … is evaluated as one batched rollout;
+    # the first acceptable candidate wins, exactly as if they were tried one after the other
+    radii = [max(radius * s.shrink**i, s.trust_radius_min) for i in range(MAX_TRIES + 1)]
+    ds = []
+    for r in radii[:MAX_TRIES]:
+        d = opt.direction(cur, theta, r)
         if float(cur.direction @ d) <= 1e-14 * (1 + np.abs(cur.direction).sum()):
-            return theta, radius, 0, rejected
-        cand = evaluate(scenario, theta + d, horizon, x0=x, t0=t)
+            break
+        ds.append(d)
+    if not ds:
+        return theta, radius, 0, 0
+    # (with a tiny LP objective at radii[len(ds)] the sequential search would stop there)
+    cands = evaluate_many(scenario, theta + np.array(ds), horizon, x0=x, t0=t)
+    for i, cand in enumerate(cands):
         if better(cand, cur, horizon):
-            return theta + d, min(radius * s.grow, s.trust_radius_max), 1, rejected
-        rejected += 1
-        radius = max(radius * s.shrink, s.trust_radius_min)
-    return theta, radius, 0, rejected
+            return theta + ds[i], min(radii[i] * s.grow, s.trust_radius_max), 1, i
+    return theta, radii[len(ds)], 0, len(ds)
 
 
 def _empty_rollout(steps: int, n_x: int, n_z: int, p: int, theta: np.ndarray) -> Rollout:

@@ -9,6 +9,7 @@ import torch
 from rfggd_cli.qp import solve_qp
 from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.car import car_scenario
+from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
 from rfggd_cli.sensitivity import rollout_jacobians
 from tests.scenarios_for_tests import obstacles_2d
 
@@ -57,6 +58,7 @@ CASES = {
     "car_x0_0.5": (lambda: car_scenario(), np.array([3.0, 1.0]), 150),
     "car_x0_0.1": (lambda: car_scenario(x0=0.1), np.array([0.2, 4.5]), 150),
     "obstacles_2d": (obstacles_2d, np.array([1.0, 1.5, 2.0]), 120),
+    "leader_follower": (leader_follower_scenario, np.array([0.1, 0.15, 0.15, 0.15]), 40),
 }
 
 

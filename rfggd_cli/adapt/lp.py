@@ -3,55 +3,67 @@ r"""The feasible-direction LP of RFGGD (paper eqs. for Case 1 and Case 2), built
     max_d  cᵀd   s.t.   e_i + (∇θ e_i) d ≥ 0   for every linearised margin row i,
                         ℓ ≤ d ≤ υ     (ℓ = max(−Δ, θ_lo − θ), υ = min(Δ, θ_hi − θ)),
 
-with c = ∇θR (Case 1) or the ascent direction of the limiting constraints' C1 (Case 2). The
-problem is a cvxpy problem with parameters (A, b, c, ℓ, υ) of fixed size (``max_rows`` rows;
-unused rows are zero), compiled once and re-solved with Clarabel on every call: the
-canonicalisation cost is paid once per run, not once per iteration.
+with c = ∇θR (Case 1) or the ascent direction of the limiting constraints' C1 (Case 2). It is
+one Clarabel solver object, set up once per run with a fixed sparsity pattern of ``max_rows``
+margin rows (unused rows are 0 ≤ 0) and re-parameterised on every call with Clarabel's data
+update (``solver.update(q=…, A=…, b=…)``), so each iteration pays only the interior-point solve.
 """
 
 from __future__ import annotations
 
-import cvxpy as cp
+import clarabel
 import numpy as np
+import scipy.sparse as sp
 
 from rfggd_cli.errors import SolverError
 
 
 class DirectionLP:
-    """max cᵀd s.t. A d ≤ b, ℓ ≤ d ≤ υ, with at most ``max_rows`` rows in A."""
+    """max cᵀd s.t. A d ≤ b, ℓ ≤ d ≤ υ, with at most ``max_rows`` rows in A.
+
+    Clarabel form: min −cᵀd s.t. [A; −I; I] d + s = [b; −ℓ; υ], s ≥ 0 (dense, all entries
+    structural so that any A can be written into the same pattern).
+    """
 
     def __init__(self, n_theta: int, max_rows: int) -> None:
-        self.n_theta, self.max_rows = n_theta, max(1, max_rows)
-        self.d = cp.Variable(n_theta)
-        self.A = cp.Parameter((self.max_rows, n_theta))
-        self.b = cp.Parameter(self.max_rows)
-        self.c = cp.Parameter(n_theta)
-        self.lo = cp.Parameter(n_theta)
-        self.hi = cp.Parameter(n_theta)
-        cons = [self.A @ self.d <= self.b, self.d >= self.lo, self.d <= self.hi]
-        self.problem = cp.Problem(cp.Maximize(self.c @ self.d), cons)
+        self.n, self.m = n_theta, max(1, max_rows)
+        rows = self.m + 2 * n_theta
+        dense = np.ones((rows, n_theta))
+        indptr = np.arange(0, rows * n_theta + 1, rows)
+        indices = np.tile(np.arange(rows), n_theta)
+        self._A = sp.csc_matrix((dense.T.ravel(), indices, indptr), shape=(rows, n_theta))
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.presolve_enable = False
+        settings.input_sparse_dropzeros = False
+        P = sp.csc_matrix((n_theta, n_theta))
+        self._solver = clarabel.DefaultSolver(
+            P, np.zeros(n_theta), self._A, np.zeros(rows), [clarabel.NonnegativeConeT(rows)],
+            settings,
+        )
 
     def solve(
         self, c: np.ndarray, A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray
     ) -> np.ndarray:
-        """The maximiser d; A (m, n_θ), b (m,) with m ≤ max_rows. Raises SolverError."""
-        m = A.shape[0]
-        if m > self.max_rows:
-            raise ValueError(f"A: expected at most {self.max_rows} rows, got {m}")
-        Af = np.zeros((self.max_rows, self.n_theta))
-        bf = np.zeros(self.max_rows)
-        Af[:m], bf[:m] = A, b
-        self.A.value, self.b.value, self.c.value = Af, bf, np.asarray(c, dtype=float)
-        self.lo.value, self.hi.value = np.minimum(lo, hi), hi
-        try:
-            self.problem.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError as exc:  # pragma: no cover - defensive
-            raise SolverError(f"feasible-direction LP failed: {exc}") from exc
-        if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.d.value is None:
-            raise SolverError(f"feasible-direction LP ended with status {self.problem.status}")
-        d = np.clip(np.asarray(self.d.value, dtype=float), self.lo.value, hi)
+        """The maximiser d; A (k, n_θ), b (k,) with k ≤ max_rows. Raises SolverError."""
+        k = A.shape[0]
+        if k > self.m:
+            raise ValueError(f"A: expected at most {self.m} rows, got {k}")
+        lo = np.minimum(lo, hi)
+        full = np.zeros((self.m + 2 * self.n, self.n))
+        full[:k] = A
+        full[self.m : self.m + self.n] = -np.eye(self.n)
+        full[self.m + self.n :] = np.eye(self.n)
+        rhs = np.concatenate([np.zeros(self.m), -lo, hi])
+        rhs[:k] = b
+        self._solver.update(q=-np.asarray(c, dtype=float), A=full.T.ravel().copy(), b=rhs)
+        sol = self._solver.solve()
+        S = clarabel.SolverStatus
+        if sol.status not in (S.Solved, S.AlmostSolved):
+            raise SolverError(f"feasible-direction LP ended with status {sol.status}")
+        d = np.clip(np.asarray(sol.x, dtype=float), lo, hi)
         # an interior-point solution sits ~1e-8 inside an active bound: put it on the bound
-        for bound in (self.lo.value, hi):
+        for bound in (lo, hi):
             near = np.abs(d - bound) <= 1e-6 * (1.0 + np.abs(bound))
             d = np.where(near, bound, d)
         return d

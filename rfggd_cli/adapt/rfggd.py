@@ -110,33 +110,38 @@ class Assessment:
     slacks: np.ndarray | None  # s at the failing step, zero off the limiting set
     jac: RolloutJacobians | None = None
     direction: np.ndarray | None = None  # c of the LP
+    b: int = 0  # cell of ``roll`` this assessment is about
 
 
-def evaluate(
-    scenario: Scenario,
-    theta: np.ndarray,
-    steps: int,
-    *,
-    x0: np.ndarray | None = None,
-    t0: float | None = None,
-) -> Assessment:
+def evaluate_many(scenario: Scenario, thetas: np.ndarray, steps: int, *,
+                  x0: np.ndarray | None = None, t0: float | None = None) -> list[Assessment]:
+    """Roll out a batch of θ (K, n_θ) in one batched rollout and score each (see ``evaluate``)."""
+    thetas = np.atleast_2d(thetas)
+    roll = rollout(scenario, thetas, steps, x0=x0, t0=t0)
+    out = []
+    for b in range(thetas.shape[0]):
+        T = int(roll.time_to_infeasibility[b])
+        reward = float(np.sum(roll.rewards[:T, b])) if scenario.reward is not None else 0.0
+        if T >= steps:
+            out.append(Assessment(roll, T, 1, 0.0, reward, None, b=b))
+            continue
+        diag = diagnose_infeasibility(torch.from_numpy(roll.G[T, b]),
+                                      torch.from_numpy(roll.C1[T, b]))
+        sl = np.where(diag.limiting.numpy(), diag.slacks.numpy(), 0.0)
+        out.append(Assessment(roll, T, 2, 0.5 * float(sl @ sl), reward, sl, b=b))
+    return out
+
+
+def evaluate(scenario: Scenario, theta: np.ndarray, steps: int, *, x0: np.ndarray | None = None,
+             t0: float | None = None) -> Assessment:
     """Roll out θ and score it: horizon T, case, infeasibility at the failing step, reward."""
-    roll = rollout(scenario, theta, steps, x0=x0, t0=t0)
-    T = int(roll.time_to_infeasibility[0])
-    reward = float(np.sum(roll.rewards[:T, 0])) if scenario.reward is not None else 0.0
-    if T >= steps:
-        return Assessment(roll, T, 1, 0.0, reward, None)
-    G = torch.from_numpy(roll.G[T, 0])
-    h = torch.from_numpy(roll.C1[T, 0])
-    diag = diagnose_infeasibility(G, h)
-    s = np.where(diag.limiting.numpy(), diag.slacks.numpy(), 0.0)
-    return Assessment(roll, T, 2, 0.5 * float(s @ s), reward, s)
+    return evaluate_many(scenario, theta, steps, x0=x0, t0=t0)[0]
 
 
 def differentiate(scenario: Scenario, a: Assessment) -> Assessment:
     """Add the sensitivities and the LP objective: ∇θR (Case 1) or Σ_j s_j ∇θ C1_j (Case 2)."""
     if a.jac is None:
-        a.jac = rollout_jacobians(scenario, a.roll)
+        a.jac = rollout_jacobians(scenario, a.roll, a.b)
         a.direction = a.jac.d_reward if a.case == 1 else a.slacks @ a.jac.d_C1_fail
     return a
 

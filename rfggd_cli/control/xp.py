@@ -20,7 +20,17 @@ class _NumpyNS:
 
     @staticmethod
     def stack(arrays, axis: int = 0):
-        return np.stack(arrays, axis=axis)
+        # np.stack's generality costs ~3 µs a call, and the rollout makes ~16 calls a step
+        a0 = arrays[0]
+        if axis < 0:
+            axis += np.ndim(a0) + 1
+        shape = list(np.shape(a0))
+        shape.insert(axis, len(arrays))
+        out = np.empty(shape, dtype=np.result_type(*arrays))
+        lead = (slice(None),) * axis
+        for i, a in enumerate(arrays):
+            out[(*lead, i)] = a
+        return out
 
     @staticmethod
     def concat(arrays, axis: int = 0):

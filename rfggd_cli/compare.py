@@ -1,0 +1,119 @@
+"""``run_compare(config, horizons)``: the same scenario with several online look-aheads H.
+
+H = 0 runs the constant parameters; H > 0 runs online RFGGD with an H-step look-ahead
+(:mod:`rfggd_cli.online`), everything else as configured. Writes one ``trajectory_H<h>.csv``
+per horizon, ``compare.csv`` (horizon, feasible_steps, reward_sum, reward_mean, min_barrier,
+wall_seconds), the paper's Fig. 5 panels and an animation (``rfggd_cli.plots.redraw``), and
+``metrics.json`` last.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rfggd_cli.artifacts import write_csv_atomic, write_json_atomic, write_text_atomic
+from rfggd_cli.config import ExperimentConfig, config_to_dict, dump_config_yaml, parse_config
+from rfggd_cli.experiment import run_experiment
+from rfggd_cli.scenarios import build_scenario
+from rfggd_cli.tables import trajectory_table
+
+COLUMNS = ["horizon", "feasible_steps", "reward_sum", "reward_mean", "min_barrier",
+           "wall_seconds"]
+
+
+@dataclass
+class CompareResult:
+    """One row per horizon (as in compare.csv) and where the artifacts are."""
+
+    rows: list[dict[str, Any]]
+    metrics: dict[str, Any]
+    out_dir: Path | None
+    files: list[Path] = field(default_factory=list)
+
+    def summary_lines(self) -> list[str]:
+        lines = [f"{'H':>4} {'feasible':>9} {'reward mean':>12} {'min barrier':>12} {'wall s':>8}"]
+        for r in self.rows:
+            mean = r["reward_mean"] if r["reward_mean"] is not None else float("nan")
+            lines.append(f"{r['horizon']:>4} {r['feasible_steps']:>9} {mean:>12.4f} "
+                         f"{r['min_barrier']:>12.4f} {r['wall_seconds']:>8.2f}")
+        return lines
+
+
+def horizon_config(config: ExperimentConfig, horizon: int) -> ExperimentConfig:
+    """The config with look-ahead H (method rfggd for H > 0, none for H = 0)."""
+    data = config_to_dict(config)
+    data.pop("sweep", None)
+    data.setdefault("adaptation", {})
+    data["adaptation"]["horizon"] = int(horizon)
+    data["adaptation"]["method"] = "rfggd" if horizon > 0 else "none"
+    return parse_config(data)
+
+
+def run_compare(
+    config: ExperimentConfig,
+    *,
+    horizons: Sequence[int],
+    out_dir: Path | None = None,
+    progress: bool = False,
+) -> CompareResult:
+    """Run every horizon; write the artifacts into ``out_dir`` if given."""
+    start = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    tables = {}
+    scenario = build_scenario(config)
+    for h in horizons:
+        cfg = horizon_config(config, h)
+        t0 = time.perf_counter()
+        res = run_experiment(cfg, progress=progress)
+        wall = time.perf_counter() - t0
+        sc = build_scenario(cfg)
+        cols, trows = trajectory_table(sc, res.roll, 0, res.theta_path)
+        tables[h] = (cols, trows)
+        m = res.metrics
+        T = m["time_to_infeasibility"]
+        xs = res.roll.x[:T, 0]
+        hs = [np.asarray(b.value(res.roll.t[:T], xs)) for b in sc.controller.barriers]
+        rows.append({
+            "horizon": int(h),
+            "feasible_steps": T,
+            "reward_sum": m["reward_sum"],
+            "reward_mean": m["reward_mean"],
+            "min_barrier": float(np.min(hs)) if T else float("nan"),
+            "wall_seconds": wall,
+        })
+    metrics = {
+        "scenario": config.scenario,
+        "kind": "compare",
+        "status": "complete",
+        "dt": config.dt,
+        "max_steps": config.steps,
+        "horizons": [int(h) for h in horizons],
+        "rows": rows,
+        "info": dict(scenario.info),
+        "param_names": list(scenario.param_names),
+    }
+    result = CompareResult(rows, metrics, out_dir)
+    if out_dir is None:
+        metrics["wall_seconds"] = time.perf_counter() - start
+        return result
+    out_dir = Path(out_dir)
+    write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
+    for h, (cols, trows) in tables.items():
+        write_csv_atomic(out_dir / f"trajectory_H{h}.csv", cols, trows)
+        result.files.append(out_dir / f"trajectory_H{h}.csv")
+    write_csv_atomic(out_dir / "compare.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in rows])
+    result.files.append(out_dir / "compare.csv")
+    metrics["wall_seconds"] = time.perf_counter() - start
+    from rfggd_cli.plots import redraw
+
+    write_json_atomic(out_dir / "metrics.json", metrics)
+    result.files += redraw(out_dir)
+    write_json_atomic(out_dir / "metrics.json", metrics)
+    result.files.append(out_dir / "metrics.json")
+    return result

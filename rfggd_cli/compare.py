@@ -23,8 +23,7 @@ from rfggd_cli.experiment import run_experiment
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.tables import trajectory_table
 
-COLUMNS = ["horizon", "feasible_steps", "reward_sum", "reward_mean", "min_barrier",
-           "wall_seconds"]
+COLUMNS = ["horizon", "feasible_steps", "reward_sum", "reward_mean", "min_barrier", "wall_seconds"]
 
 
 @dataclass
@@ -40,8 +39,10 @@ class CompareResult:
         lines = [f"{'H':>4} {'feasible':>9} {'reward mean':>12} {'min barrier':>12} {'wall s':>8}"]
         for r in self.rows:
             mean = r["reward_mean"] if r["reward_mean"] is not None else float("nan")
-            lines.append(f"{r['horizon']:>4} {r['feasible_steps']:>9} {mean:>12.4f} "
-                         f"{r['min_barrier']:>12.4f} {r['wall_seconds']:>8.2f}")
+            lines.append(
+                f"{r['horizon']:>4} {r['feasible_steps']:>9} {mean:>12.4f} "
+                f"{r['min_barrier']:>12.4f} {r['wall_seconds']:>8.2f}"
+            )
         return lines
 
 
@@ -79,14 +80,16 @@ def run_compare(
         T = m["time_to_infeasibility"]
         xs = res.roll.x[:T, 0]
         hs = [np.asarray(b.value(res.roll.t[:T], xs)) for b in sc.controller.barriers]
-        rows.append({
-            "horizon": int(h),
-            "feasible_steps": T,
-            "reward_sum": m["reward_sum"],
-            "reward_mean": m["reward_mean"],
-            "min_barrier": float(np.min(hs)) if T else float("nan"),
-            "wall_seconds": wall,
-        })
+        rows.append(
+            {
+                "horizon": int(h),
+                "feasible_steps": T,
+                "reward_sum": m["reward_sum"],
+                "reward_mean": m["reward_mean"],
+                "min_barrier": float(np.min(hs)) if T else float("nan"),
+                "wall_seconds": wall,
+            }
+        )
     metrics = {
         "scenario": config.scenario,
         "kind": "compare",
@@ -103,6 +106,7 @@ def run_compare(
         metrics["wall_seconds"] = time.perf_counter() - start
         return result
     out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
     for h, (cols, trows) in tables.items():
         write_csv_atomic(out_dir / f"trajectory_H{h}.csv", cols, trows)

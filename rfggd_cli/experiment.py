@@ -136,6 +136,7 @@ def run_experiment(
         metrics["wall_seconds"] = time.perf_counter() - start
         return result
     out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
     _write(out_dir / "trajectory.csv", trajectory_table(scenario, roll, 0, theta_path), result)
     if adapted is not None:

@@ -56,16 +56,46 @@ def test_short_adaptive_run_raises_reward_and_stays_feasible():
 
 def test_compare_command_writes_table_trajectories_figures_and_gif(tmp_path):
     out = tmp_path / "cmp"
-    res = CliRunner().invoke(app, ["compare", str(LF), "--horizons", "0,5", "--set", "steps=80",
-                                   "--out", str(out), "--quiet"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "compare",
+            str(LF),
+            "--horizons",
+            "0,5",
+            "--set",
+            "steps=80",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+    )
     assert res.exit_code == 0, res.output
     table = read_csv(out / "compare.csv")
     assert table["horizon"] == ["0", "5"]
     assert table["feasible_steps"] == ["80", "80"]
     assert float(table["reward_mean"][1]) > float(table["reward_mean"][0])
     traj = read_csv(out / "trajectory_H5.csv")
-    for col in ("t", "x", "y", "psi", "leader_x", "leader_y", "v", "omega", "h1", "h2", "h3",
-                "V", "reward", "k", "alpha1", "alpha2", "alpha3", "feasible"):
+    for col in (
+        "t",
+        "x",
+        "y",
+        "psi",
+        "leader_x",
+        "leader_y",
+        "v",
+        "omega",
+        "h1",
+        "h2",
+        "h3",
+        "V",
+        "reward",
+        "k",
+        "alpha1",
+        "alpha2",
+        "alpha3",
+        "feasible",
+    ):
         assert col in traj, col
     assert len(set(traj["alpha1"])) > 1  # the parameters adapt along the run
     assert len(set(read_csv(out / "trajectory_H0.csv")["alpha1"])) == 1

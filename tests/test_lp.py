@@ -18,8 +18,13 @@ def test_direction_lp_matches_highs_on_random_problems_with_one_solver_object():
         c = rng.normal(size=3)
         lo, hi = -rng.uniform(0.1, 2, 3), rng.uniform(0.1, 2, 3)
         d = lp.solve(c, A, b, lo, hi)
-        ref = linprog(-c, A_ub=A if k else None, b_ub=b if k else None,
-                      bounds=list(zip(lo, hi, strict=True)), method="highs")
+        ref = linprog(
+            -c,
+            A_ub=A if k else None,
+            b_ub=b if k else None,
+            bounds=list(zip(lo, hi, strict=True)),
+            method="highs",
+        )
         assert ref.status == 0
         assert c @ d >= -ref.fun - 1e-6  # optimal value
         assert (A @ d <= b + 1e-7).all() and (d >= lo - 1e-12).all() and (d <= hi + 1e-12).all()

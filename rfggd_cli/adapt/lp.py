@@ -38,7 +38,11 @@ class DirectionLP:
         settings.input_sparse_dropzeros = False
         P = sp.csc_matrix((n_theta, n_theta))
         self._solver = clarabel.DefaultSolver(
-            P, np.zeros(n_theta), self._A, np.zeros(rows), [clarabel.NonnegativeConeT(rows)],
+            P,
+            np.zeros(n_theta),
+            self._A,
+            np.zeros(rows),
+            [clarabel.NonnegativeConeT(rows)],
             settings,
         )
 

@@ -113,8 +113,14 @@ class Assessment:
     b: int = 0  # cell of ``roll`` this assessment is about
 
 
-def evaluate_many(scenario: Scenario, thetas: np.ndarray, steps: int, *,
-                  x0: np.ndarray | None = None, t0: float | None = None) -> list[Assessment]:
+def evaluate_many(
+    scenario: Scenario,
+    thetas: np.ndarray,
+    steps: int,
+    *,
+    x0: np.ndarray | None = None,
+    t0: float | None = None,
+) -> list[Assessment]:
     """Roll out a batch of θ (K, n_θ) in one batched rollout and score each (see ``evaluate``)."""
     thetas = np.atleast_2d(thetas)
     roll = rollout(scenario, thetas, steps, x0=x0, t0=t0)
@@ -125,15 +131,22 @@ def evaluate_many(scenario: Scenario, thetas: np.ndarray, steps: int, *,
         if T >= steps:
             out.append(Assessment(roll, T, 1, 0.0, reward, None, b=b))
             continue
-        diag = diagnose_infeasibility(torch.from_numpy(roll.G[T, b]),
-                                      torch.from_numpy(roll.C1[T, b]))
+        diag = diagnose_infeasibility(
+            torch.from_numpy(roll.G[T, b]), torch.from_numpy(roll.C1[T, b])
+        )
         sl = np.where(diag.limiting.numpy(), diag.slacks.numpy(), 0.0)
         out.append(Assessment(roll, T, 2, 0.5 * float(sl @ sl), reward, sl, b=b))
     return out
 
 
-def evaluate(scenario: Scenario, theta: np.ndarray, steps: int, *, x0: np.ndarray | None = None,
-             t0: float | None = None) -> Assessment:
+def evaluate(
+    scenario: Scenario,
+    theta: np.ndarray,
+    steps: int,
+    *,
+    x0: np.ndarray | None = None,
+    t0: float | None = None,
+) -> Assessment:
     """Roll out θ and score it: horizon T, case, infeasibility at the failing step, reward."""
     return evaluate_many(scenario, theta, steps, x0=x0, t0=t0)[0]
 

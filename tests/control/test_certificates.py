@@ -42,8 +42,13 @@ def fd_grads(cert, t, x, eps=1e-6):
 @pytest.mark.parametrize("cert", LF, ids=lambda c: c.name)
 def test_leader_follower_certificate_gradients(cert):
     rng = np.random.default_rng(1)
-    x = np.column_stack([rng.normal(size=(20, 2)), rng.uniform(-3, 3, 20),
-                         rng.normal(size=(20, 2)) + [1.5, 0.0]])
+    x = np.column_stack(
+        [
+            rng.normal(size=(20, 2)),
+            rng.uniform(-3, 3, 20),
+            rng.normal(size=(20, 2)) + np.array([1.5, 0.0]),
+        ]
+    )
     h, dh_dt, grad = cert.value_and_grads(0.3, x)
     np.testing.assert_allclose(h, cert.value(0.3, x), atol=1e-14)
     fd_t, fd_x = fd_grads(cert, 0.3, x)
@@ -59,7 +64,7 @@ def test_leader_follower_certificate_gradients(cert):
 @pytest.mark.parametrize(("cert", "n_x"), OTHER, ids=lambda c: getattr(c, "name", ""))
 def test_other_certificate_gradients(cert, n_x):
     x = np.random.default_rng(2).normal(size=(10, n_x))
-    h, dh_dt, grad = cert.value_and_grads(0.7, x)
+    _, dh_dt, grad = cert.value_and_grads(0.7, x)
     fd_t, fd_x = fd_grads(cert, 0.7, x)
     np.testing.assert_allclose(grad, fd_x, atol=1e-7)
     np.testing.assert_allclose(dh_dt, fd_t, atol=1e-7)

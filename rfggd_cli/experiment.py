@@ -7,7 +7,8 @@
   (the config's ``sweep`` grid if it is over the parameters, else 50 × 50 over [0.1, 5]) is
   computed as the background of the iterates figure.
 * ``method: rfggd`` with ``horizon: H > 0`` — online adaptation (:mod:`rfggd_cli.online`): one
-  RFGGD step on an H-step look-ahead before every control step.
+  RFGGD step on an H-step look-ahead before every control step. The same run with constant
+  θ₀ is written beside it (``trajectory_initial.csv``) for the comparison figure and animation.
 
 Artifacts (DESIGN.md §6): config.yaml first, trajectory.csv (+ trajectory_initial.csv,
 iterations.csv, heatmap.csv for an offline adaptation), figures, and metrics.json last.
@@ -55,6 +56,20 @@ class RunResult:
                 f"in {m['iterations']} iterations"
             )
             lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
+        elif "horizon" in m:
+            tti = m["time_to_infeasibility"]
+            lines.append(
+                f"online RFGGD, H = {m['horizon']}: feasible for {tti} of {m['max_steps']} steps "
+                f"(constant θ: {m['constant_time_to_infeasibility']}); "
+                f"{m['accepted_updates']} accepted updates"
+            )
+            lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
+            if m.get("constant_reward_mean") is not None:
+                lines.append(
+                    f"reward mean: {m['reward_mean']:.4g} "
+                    f"(constant θ: {m['constant_reward_mean']:.4g})"
+                )
+                return [*lines, f"wall time: {m['wall_seconds']:.3f} s"]
         else:
             tti = m["time_to_infeasibility"]
             state = "feasible for all" if m["feasible"] else f"first infeasible at step {tti} of"
@@ -114,7 +129,7 @@ def run_experiment(
     theta0 = scenario.theta0
     a = config.adaptation
     adapted: AdaptResult | None = None
-    theta_path = None
+    theta_path = constant = None
     if a.method == "rfggd" and a.horizon > 0:
         from rfggd_cli.online import run_online
 
@@ -122,6 +137,11 @@ def run_experiment(
             scenario, config.steps, a.horizon, adapt_settings(config), progress=progress
         )
         roll, theta_path, extra = online.roll, online.theta_path, online.metrics(scenario)
+        constant = rollout(scenario, theta0, config.steps, backend=config.controller.backend)
+        T0 = int(constant.time_to_infeasibility[0])
+        extra["constant_time_to_infeasibility"] = T0
+        if scenario.reward is not None and T0:
+            extra["constant_reward_mean"] = float(np.mean(constant.rewards[:T0, 0]))
     elif a.method == "rfggd":
         with progress_bar(progress, "RFGGD iterations", total=a.iterations) as bar:
             adapted = RFGGD(scenario, config.steps, adapt_settings(config)).run(
@@ -139,6 +159,8 @@ def run_experiment(
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
     _write(out_dir / "trajectory.csv", trajectory_table(scenario, roll, 0, theta_path), result)
+    if constant is not None:  # the constant-parameter run, for the comparison figures
+        _write(out_dir / "trajectory_initial.csv", trajectory_table(scenario, constant), result)
     if adapted is not None:
         _write(
             out_dir / "trajectory_initial.csv",

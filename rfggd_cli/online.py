@@ -37,6 +37,7 @@ class OnlineResult:
     accepted: int
     rejected: int
     horizon: int
+    theta0: np.ndarray
 
     def metrics(self, scenario: Scenario) -> dict:
         valid = self.theta_path[np.isfinite(self.theta_path).all(axis=1)]
@@ -45,7 +46,7 @@ class OnlineResult:
             "horizon": self.horizon,
             "accepted_updates": self.accepted,
             "rejected_candidates": self.rejected,
-            "params_initial": scenario.params_dict(valid[0]),
+            "params_initial": scenario.params_dict(self.theta0),
             "params_final": scenario.params_dict(valid[-1]),
         }
 
@@ -61,6 +62,7 @@ def run_online(
 ) -> OnlineResult:
     """Simulate ``steps`` control steps with an H = ``horizon`` look-ahead adaptation."""
     theta = np.array(scenario.theta0 if theta0 is None else theta0, dtype=float)
+    start = theta.copy()
     dyn, ctrl, dt = scenario.dynamics, scenario.controller, scenario.dt
     p, n_z = ctrl.n_rows, ctrl.n_z
     true = _empty_rollout(steps, dyn.n_x, n_z, p, theta)
@@ -89,7 +91,7 @@ def run_online(
             true.x[k + 1, 0] = x
             bar.advance()
     true.theta = path[:1].copy()
-    return OnlineResult(true, path, accepted, rejected, horizon)
+    return OnlineResult(true, path, accepted, rejected, horizon, start)
 
 
 def _adapt_once(opt: RFGGD, scenario: Scenario, theta, x, t, horizon, radius, s: AdaptSettings):

@@ -1143,12 +1143,20 @@ def _redraw_car(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
 
 
 def _redraw_leader_follower(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
-    """leader_follower.png of a leader-follower run."""
+    """leader_follower.png of a leader-follower run; with ``trajectory_initial.csv`` (the same
+    run with constant initial parameters) both are drawn, and follow.gif animates them side by
+    side."""
     horizon = metrics.get("horizon")
-    runs = [(f"H = {horizon}" if horizon is not None else "θ", run_dir / "trajectory.csv")]
-    return [
-        plot_leader_follower_panels(runs, run_dir / "leader_follower.png", **_geometry(metrics))
-    ]
+    label = f"adaptive (H={horizon})" if horizon is not None else "θ"
+    runs = [(label, run_dir / "trajectory.csv")]
+    initial = run_dir / "trajectory_initial.csv"
+    if initial.is_file():
+        runs.insert(0, ("constant (H=0)", initial))
+    geometry = _geometry(metrics)
+    written = [plot_leader_follower_panels(runs, run_dir / "leader_follower.png", **geometry)]
+    if initial.is_file():
+        written.append(animate_leader_follower(runs, run_dir / "follow.gif", **geometry))
+    return written
 
 
 def _redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:

@@ -121,7 +121,12 @@ def evaluate_cells(config: ExperimentConfig, indices: Sequence[int]) -> list[lis
     targets = [axis_target(config, n) for n in names]
     param_axes = [i for i, t in enumerate(targets) if t.startswith("controller.params.")]
     other_axes = [i for i in range(len(names)) if i not in param_axes]
-    values = [cell_values(points, i) for i in indices]
+    base = config_to_dict(config)
+    int_axes = {i for i, t in enumerate(targets) if _is_int_field(base, t)}
+    values = [
+        tuple(int(v) if k in int_axes else v for k, v in enumerate(cell_values(points, i)))
+        for i in indices
+    ]
     base_cache: dict[tuple[float, ...], Any] = {}
     groups: dict[Any, list[int]] = {}
     cells = []
@@ -170,6 +175,14 @@ def evaluate_cells(config: ExperimentConfig, indices: Sequence[int]) -> list[lis
         for m, summ in zip(members, summaries, strict=True):
             out[m] = [format_cell(v) for v in (*values[m], *summ)]
     return [r for r in out if r is not None]
+
+
+def _is_int_field(data: dict, dotted: str) -> bool:
+    """Whether the config value at a dotted path is an integer (e.g. adaptation.horizon)."""
+    node: Any = data
+    for key in dotted.split("."):
+        node = node[int(key)] if isinstance(node, list) else node.get(key)
+    return isinstance(node, int) and not isinstance(node, bool)
 
 
 def _summary(roll, b: int, has_reward: bool) -> tuple:

@@ -1,13 +1,18 @@
 """The CLI's input handling: help, version, validation, exit codes, one-line errors.
 
-The numerical commands are exercised here with stand-in library modules (installed in
-``sys.modules``), so these tests check the CLI's wiring, not the numerics.
+The numerical commands run the real library on tiny configs; the tests check what the CLI
+prints and what it leaves on disk (the numerics themselves are tested elsewhere).
 """
 
 from __future__ import annotations
 
+import json
+import signal
+import socket
+import subprocess
 import sys
-import types
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -15,11 +20,19 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pydantic import BaseModel, ConfigDict
 from typer.testing import CliRunner
 
-from rfggd_cli.artifacts import is_complete, write_json_atomic
+from rfggd_cli.artifacts import is_complete, read_csv
 from rfggd_cli.cli import app, parse_horizons
+from rfggd_cli.config import (
+    SCENARIO_SCHEMAS,
+    ExperimentConfig,
+    ScenarioSchema,
+    register_scenario_schema,
+)
 from rfggd_cli.errors import ConfigError, SolverError
+from rfggd_cli.scenarios.registry import BUILDERS, register_builder
 
 runner = CliRunner()
 
@@ -167,168 +180,214 @@ def test_debug_shows_the_exception(tmp_path: Path) -> None:
     assert isinstance(result.exception, ConfigError)
 
 
-# -- stand-ins for the library modules ---------------------------------------------------------
+# -- the numerical commands, on the real library -----------------------------------------------
+
+FAST = ("--set", "adaptation.method=none")  # one closed-loop rollout, no adaptation
+RFGGD = str(Path(sys.executable).with_name("rfggd"))
+SLOW_SWEEP = """\
+scenario: leader_follower
+dt: 0.01
+steps: 400
+adaptation: {method: rfggd, horizon: 2, trust_radius: 0.05}
+sweep:
+  axes:
+    alpha1: {values: [0.1, 0.12, 0.14, 0.16, 0.18, 0.2]}
+  chunk_size: 1
+"""
 
 
-class FakeResult:
-    def summary_lines(self) -> list[str]:
-        return ["time to infeasibility: 91 -> 142 steps"]
+def metrics(out: Path) -> dict[str, Any]:
+    return json.loads((out / "metrics.json").read_text(encoding="utf-8"))
 
 
-@pytest.fixture
-def calls(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, Any, dict[str, Any]]]:
-    """Install stand-in rfggd_cli.experiment/sweep/compare/plots modules recording calls."""
-    record: list[tuple[str, Any, dict[str, Any]]] = []
-
-    def recorder(name: str) -> Any:
-        def call(config: Any, **kwargs: Any) -> Any:
-            record.append((name, config, kwargs))
-            behaviour = kwargs.get("out_dir") and (kwargs["out_dir"] / "BEHAVIOUR")
-            if behaviour and behaviour.exists():
-                raise {
-                    "interrupt": KeyboardInterrupt(),
-                    "solver": SolverError("QP blew up"),
-                    "bug": ZeroDivisionError("division by zero"),
-                }[behaviour.read_text()]
-            if kwargs.get("out_dir") is not None:
-                write_json_atomic(kwargs["out_dir"] / "metrics.json", {"wall_seconds": 0.0})
-            return FakeResult()
-
-        return call
-
-    def redraw(run_dir: Path) -> list[Path]:
-        record.append(("redraw", run_dir, {}))
-        return [run_dir / "heatmap.png"]
-
-    for module, attr, func in (
-        ("experiment", "run_experiment", recorder("run")),
-        ("sweep", "run_sweep", recorder("sweep")),
-        ("compare", "run_compare", recorder("compare")),
-        ("plots", "redraw", redraw),
-    ):
-        fake = types.ModuleType(f"rfggd_cli.{module}")
-        setattr(fake, attr, func)
-        monkeypatch.setitem(sys.modules, f"rfggd_cli.{module}", fake)
-    return record
+def free_port() -> int:
+    """A local TCP port nobody listens on (bound, then released)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
 
 
-def test_run_calls_run_experiment(tmp_path: Path, calls: list) -> None:
-    out = tmp_path / "out"
-    result = invoke("run", write(tmp_path, CAR), "--out", out, "--set", "car.x0=0.1")
+def test_run_writes_the_overridden_config(tmp_path: Path) -> None:
+    out, config = tmp_path / "out", write(tmp_path, CAR)
+    result = invoke("run", config, "--out", out, "--set", "car.x0=0.1", *FAST)
     assert result.exit_code == 0, result.output
-    ((name, config, kwargs),) = calls
-    assert name == "run" and config.car.x0 == 0.1
-    assert kwargs == {"out_dir": out, "progress": True}
-    assert "91 -> 142" in result.stdout and str(out) in result.stdout
-    again = invoke("run", write(tmp_path, CAR), "--out", out)
+    assert is_complete(out) and metrics(out)["info"]["x0"] == 0.1
+    written = yaml.safe_load((out / "config.yaml").read_text(encoding="utf-8"))
+    assert written["car"]["x0"] == 0.1 and written["adaptation"]["method"] == "none"
+    assert "steps; params a = 3, b = 1" in result.stdout
+    assert f"run directory: {out}" in result.stdout
+    again = invoke("run", config, "--out", out, *FAST)
     assert_bad_input(again, "already holds a run", "--overwrite")
-    quiet = invoke("run", write(tmp_path, CAR), "--out", out, "--overwrite", "-q")
+    assert metrics(out)["info"]["x0"] == 0.1  # the refused run left the first one alone
+    quiet = invoke("run", config, "--out", out, "--overwrite", "-q", *FAST)
     assert quiet.exit_code == 0 and quiet.output == ""
-    assert calls[-1][2]["progress"] is False
+    assert is_complete(out) and metrics(out)["info"]["x0"] == 0.5
 
 
-def test_run_default_output_dir(
-    tmp_path: Path, calls: list, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.chdir(tmp_path)
-    result = invoke("run", write(tmp_path, CAR))
+def test_run_with_adaptation_reports_the_improvement(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = invoke("run", write(tmp_path, CAR), "--out", out, "--set", "adaptation.iterations=2")
     assert result.exit_code == 0, result.output
-    out = calls[0][2]["out_dir"]
-    assert out.parent == Path("runs") and out.name.startswith("car-run-")
+    m = metrics(out)
+    assert m["iterations"] <= 2 and (out / "iterations.csv").is_file()
+    tti = f"{m['initial_time_to_infeasibility']} -> {m['final_time_to_infeasibility']}"
+    assert f"time to infeasibility: {tti} of 150 steps" in result.stdout
 
 
-def test_bad_config_fails_before_any_work(tmp_path: Path, calls: list) -> None:
+def test_run_default_output_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = invoke("run", write(tmp_path, CAR), *FAST)
+    assert result.exit_code == 0, result.output
+    (out,) = (tmp_path / "runs").iterdir()
+    assert out.is_dir() and out.name.startswith("car-run-")
+    assert (out / "metrics.json").is_file() and is_complete(out)
+    assert f"run directory: {Path('runs') / out.name}" in result.stdout
+
+
+def test_bad_config_fails_before_any_work(tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = invoke("run", write(tmp_path, CAR.replace("a: 3.0", "a: -3.0")), "--out", out)
     assert_bad_input(result, "controller.params.a")
-    assert calls == [] and not out.exists()
+    assert not out.exists()
 
 
-def test_sweep_without_sweep_block(tmp_path: Path, calls: list) -> None:
+def test_sweep_without_sweep_block(tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = invoke("sweep", write(tmp_path, CAR), "--out", out)
     assert_bad_input(result, "sweep: the config has no sweep block")
-    assert calls == [] and not out.exists()
+    assert not out.exists()
 
 
-def test_sweep_passes_cluster_options(tmp_path: Path, calls: list) -> None:
+def test_sweep_unreachable_scheduler(tmp_path: Path) -> None:
+    # sweep.workers: 2 in the config is replaced by --scheduler: no local cluster is started,
+    # the scheduler is tried (Dask gives up after 10 s) and reported as bad input.
+    address = f"tcp://127.0.0.1:{free_port()}"
     config = write(tmp_path, SWEEP + "  workers: 2\n")
-    result = invoke("sweep", config, "--out", tmp_path / "s1", "--scheduler", "tcp://h:8786")
-    assert result.exit_code == 0, result.output
-    _, swept, kwargs = calls[-1]
-    assert kwargs["scheduler"] == "tcp://h:8786" and kwargs["workers"] is None
-    assert swept.sweep.scheduler == "tcp://h:8786" and swept.sweep.workers is None
-    assert kwargs["resume"] is False and kwargs["out_dir"] == tmp_path / "s1"
-    result = invoke("sweep", config, "--out", tmp_path / "s2")
-    assert result.exit_code == 0 and calls[-1][2]["workers"] == 2
+    result = invoke("sweep", config, "--out", tmp_path / "s", "--scheduler", address, "-q")
+    assert_bad_input(result, f"--scheduler: cannot reach {address}")
+    assert len(result.stderr.splitlines()) == 1
+    assert not is_complete(tmp_path / "s")
 
 
-def test_sweep_option_errors(tmp_path: Path, calls: list) -> None:
-    config = write(tmp_path, SWEEP)
+def test_sweep_option_errors(tmp_path: Path) -> None:
+    config, out = write(tmp_path, SWEEP), tmp_path / "o"
     assert_bad_input(
-        invoke("sweep", config, "--scheduler", "nonsense", "--out", tmp_path / "o"),
+        invoke("sweep", config, "--scheduler", "nonsense", "--out", out),
         "--scheduler: expected a Dask scheduler address",
     )
     assert_bad_input(
-        invoke("sweep", config, "--scheduler", "tcp://h:1", "--workers", "2"), "exclude each other"
+        invoke("sweep", config, "--scheduler", "tcp://h:1", "--workers", "2", "--out", out),
+        "exclude each other",
     )
     assert_bad_input(invoke("sweep", config, "--resume"), "--resume: give --out DIR")
-    assert invoke("sweep", config, "--workers", "0").exit_code == 2
-    assert calls == []
+    assert_bad_input(invoke("sweep", config, "--workers", "2", "--resume"), "--resume: give --out")
+    assert invoke("sweep", config, "--workers", "0", "--out", out).exit_code == 2
+    both = write(tmp_path, SWEEP + "  workers: 2\n  scheduler: tcp://h:1\n", "both.yaml")
+    assert_bad_input(invoke("sweep", both, "--out", out), "sweep:")
+    assert not out.exists()
 
 
-def test_sweep_resume_after_interrupt(tmp_path: Path, calls: list) -> None:
-    config, out = write(tmp_path, SWEEP), tmp_path / "sweep"
-    out.mkdir()
-    (out / "BEHAVIOUR").write_text("interrupt")
-    result = invoke("sweep", config, "--out", out, "--overwrite")
-    assert result.exit_code == 130
-    assert f"interrupted: {out} marked incomplete" in result.stderr
-    assert (out / "INTERRUPTED").exists() and not is_complete(out)
-    (out / "BEHAVIOUR").unlink()
+@pytest.mark.slow
+def test_sweep_resume_after_interrupt(tmp_path: Path) -> None:
+    config, out = write(tmp_path, SLOW_SWEEP, "sweep.yaml"), tmp_path / "sweep"
+    proc = subprocess.Popen(
+        [RFGGD, "sweep", str(config), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "chunks" / "chunk-00000.csv").exists():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert f"interrupted: {out} marked incomplete" in stderr.splitlines()
+    assert "Traceback" not in stderr
+    assert (out / "INTERRUPTED").exists() and not (out / "metrics.json").exists()
     assert_bad_input(invoke("sweep", config, "--out", out), "already holds a run")
     result = invoke("sweep", config, "--out", out, "--resume")
     assert result.exit_code == 0, result.output
-    assert calls[-1][2]["resume"] is True and is_complete(out)
+    assert is_complete(out) and metrics(out)["resumed_chunks"] >= 1
+    assert metrics(out)["computed_chunks"] + metrics(out)["resumed_chunks"] == 6
+
+
+class BrokenBlock(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+def broken_builder(config: ExperimentConfig) -> Any:
+    """a = 1: a numerical failure the solver reports; a = 2: a bug."""
+    if config.controller.params["a"] == 1:
+        raise SolverError("QP blew up")
+    return 1 / 0
+
+
+@pytest.fixture
+def broken_scenario() -> Iterator[str]:
+    """A real registered scenario whose builder fails (removed again afterwards)."""
+    name = "broken_test"
+    schema = ScenarioSchema(
+        name=name,
+        description="fails while building: a = 1 solver error, a = 2 bug",
+        block=BrokenBlock,
+        params={"a": 1.0},
+        rate_params=("a",),
+    )
+    register_scenario_schema(schema, replace=True)
+    register_builder(name, broken_builder)
+    try:
+        yield name
+    finally:
+        SCENARIO_SCHEMAS.pop(name, None)
+        BUILDERS.pop(name, None)
 
 
 @pytest.mark.parametrize(
-    ("behaviour", "words"),
+    ("a", "words", "exception"),
     [
-        ("solver", ["error: QP blew up"]),
-        ("bug", ["error: ZeroDivisionError: division by zero", "--debug"]),
+        (1, ["error: QP blew up"], SolverError),
+        (2, ["error: ZeroDivisionError: division by zero", "--debug"], ZeroDivisionError),
     ],
 )
 def test_other_errors_exit_1_on_one_line(
-    tmp_path: Path, calls: list, behaviour: str, words: list[str]
+    tmp_path: Path, broken_scenario: str, a: int, words: list[str], exception: type
 ) -> None:
+    config = write(tmp_path, f"scenario: {broken_scenario}\ndt: 0.01\nsteps: 10\n")
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "BEHAVIOUR").write_text(behaviour)
-    result = invoke("run", write(tmp_path, CAR), "--out", out, "--overwrite")
-    assert result.exit_code == 1
+    result = invoke("run", config, "--out", out, "--set", f"controller.params.a={a}")
+    assert result.exit_code == 1, result.output
     assert "Traceback" not in result.output and len(result.stderr.splitlines()) == 1
     for word in words:
         assert word in result.stderr
-    debug = runner.invoke(
-        app, ["run", str(write(tmp_path, CAR)), "--out", str(out), "--overwrite", "--debug"]
-    )
-    assert debug.exit_code == 1 and debug.exception is not None
+    assert not (out / "metrics.json").exists()
+    debug = invoke("run", config, "--out", out, "--set", f"controller.params.a={a}", "--debug")
+    assert debug.exit_code == 1 and isinstance(debug.exception, exception)
 
 
-def test_compare_parses_horizons(tmp_path: Path, calls: list) -> None:
+def test_compare_parses_horizons(tmp_path: Path) -> None:
+    out = tmp_path / "c"
+    config = Path(__file__).parents[1] / "configs" / "leader_follower.yaml"
     result = invoke(
-        "compare", write(tmp_path, CAR), "--horizons", "0, 1,5", "--out", tmp_path / "c"
+        "compare", config, "--horizons", "0, 1,5", "--set", "steps=20", "--out", out, "-q"
     )
     assert result.exit_code == 0, result.output
-    assert calls[-1][0] == "compare" and calls[-1][2]["horizons"] == [0, 1, 5]
+    assert read_csv(out / "compare.csv")["horizon"] == ["0", "1", "5"]
+    assert metrics(out)["horizons"] == [0, 1, 5] and is_complete(out)
 
 
 @pytest.mark.parametrize("horizons", ["", "1,x", "-1", "1,,2", "1.5", "3,3"])
-def test_compare_bad_horizons(tmp_path: Path, calls: list, horizons: str) -> None:
-    result = invoke("compare", write(tmp_path, CAR), "--horizons", horizons)
+def test_compare_bad_horizons(tmp_path: Path, horizons: str) -> None:
+    out = tmp_path / "c"
+    result = invoke("compare", write(tmp_path, CAR), "--horizons", horizons, "--out", out)
     assert_bad_input(result, "--horizons:")
-    assert calls == []
+    assert not out.exists()
 
 
 def test_parse_horizons() -> None:
@@ -337,18 +396,26 @@ def test_parse_horizons() -> None:
         parse_horizons(" , ")
 
 
-def test_plot(tmp_path: Path, calls: list) -> None:
-    result = invoke("plot", tmp_path)
-    assert result.exit_code == 0 and f"wrote {tmp_path / 'heatmap.png'}" in result.stdout
+def test_plot(tmp_path: Path) -> None:
+    out = tmp_path / "d"
+    assert invoke("run", write(tmp_path, CAR), "--out", out, "-q", *FAST).exit_code == 0
+    pngs = sorted(out.glob("*.png"))
+    assert pngs
+    for png in pngs:
+        png.unlink()
+    result = invoke("plot", out)
+    assert result.exit_code == 0, result.output
+    assert result.stdout.splitlines() == [f"wrote {png}" for png in pngs]
+    assert all(png.is_file() and png.stat().st_size > 0 for png in pngs)
     assert_bad_input(invoke("plot", tmp_path / "missing"), "no such directory")
     assert_bad_input(invoke("plot", write(tmp_path, CAR)), "not a directory")
 
 
-def test_unwritable_output_dir(tmp_path: Path, calls: list) -> None:
+def test_unwritable_output_dir(tmp_path: Path) -> None:
     (tmp_path / "file.txt").write_text("x")
-    result = invoke("run", write(tmp_path, CAR), "--out", tmp_path / "file.txt" / "sub")
+    result = invoke("run", write(tmp_path, CAR), "--out", tmp_path / "file.txt" / "sub", *FAST)
     assert_bad_input(result, "cannot write here")
-    assert calls == []
+    assert (tmp_path / "file.txt").read_text() == "x"
 
 
 # -- fuzz: random documents and overrides never crash the CLI -----------------------------------

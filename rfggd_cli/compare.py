@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from rfggd_cli.artifacts import write_csv_atomic, write_json_atomic, write_text_atomic
+from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, config_to_dict, dump_config_yaml, parse_config
-from rfggd_cli.experiment import run_experiment
+from rfggd_cli.experiment import finish_directory, run_experiment
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.tables import trajectory_table
 
@@ -113,11 +113,5 @@ def run_compare(
         result.files.append(out_dir / f"trajectory_H{h}.csv")
     write_csv_atomic(out_dir / "compare.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in rows])
     result.files.append(out_dir / "compare.csv")
-    metrics["wall_seconds"] = time.perf_counter() - start
-    from rfggd_cli.plots import redraw
-
-    write_json_atomic(out_dir / "metrics.json", metrics)
-    result.files += redraw(out_dir)
-    write_json_atomic(out_dir / "metrics.json", metrics)
-    result.files.append(out_dir / "metrics.json")
+    result.files += finish_directory(out_dir, metrics, start)
     return result

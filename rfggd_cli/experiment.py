@@ -173,14 +173,19 @@ def run_experiment(
 
             pts = np.array([c.theta for c in adapted.history])
             _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario, pts), result)
-    metrics["wall_seconds"] = time.perf_counter() - start
+    result.files += finish_directory(out_dir, metrics, start)
+    return result
+
+
+def finish_directory(out_dir: Path, metrics: dict[str, Any], start: float) -> list[Path]:
+    """Close a run/sweep/compare directory: ``wall_seconds`` (computation and CSVs, up to now),
+    the figures, then ``metrics.json`` last, so its presence means the directory is complete."""
     from rfggd_cli.plots import redraw
 
-    write_json_atomic(out_dir / "metrics.json", metrics)  # needed by the figures
-    result.files += redraw(out_dir)
-    write_json_atomic(out_dir / "metrics.json", metrics)  # last: the run is complete
-    result.files.append(out_dir / "metrics.json")
-    return result
+    metrics["wall_seconds"] = time.perf_counter() - start
+    figures = redraw(out_dir, metrics)
+    write_json_atomic(out_dir / "metrics.json", metrics)
+    return [*figures, out_dir / "metrics.json"]
 
 
 def _write(path: Path, table: tuple[list[str], list[list]], result: RunResult) -> None:

@@ -1212,7 +1212,7 @@ def _redraw_compare(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     return [panels, gif]
 
 
-def redraw(run_dir: Path) -> list[Path]:
+def redraw(run_dir: Path, metrics: Mapping[str, Any] | None = None) -> list[Path]:
     """(Re)draw every figure a run, sweep or compare directory supports; returns the paths.
 
     - ``heatmap.csv`` without ``trajectory.csv`` (a sweep): ``heatmap.png``;
@@ -1224,7 +1224,8 @@ def redraw(run_dir: Path) -> list[Path]:
     - ``compare.csv``: ``compare_panels.png`` ("H = h" per ``trajectory_H<h>.csv``) and
       ``compare_follow.gif`` (smallest against largest H).
 
-    Titles carry the scenario constants from ``metrics.json`` (car: c and x₀). Raises
+    Titles carry the scenario constants from ``metrics.json`` (car: c and x₀), or from
+    ``metrics`` when given (a run draws its figures before it writes metrics.json, last). Raises
     ConfigError when the directory holds none of these files, or only a trajectory of a
     scenario without figures.
     """
@@ -1237,7 +1238,7 @@ def redraw(run_dir: Path) -> list[Path]:
         has(name) for name in ("heatmap.csv", "trajectory.csv", "iterations.csv", "compare.csv")
     ):
         raise ConfigError(f"{run_dir}: {NO_ARTIFACTS}")
-    metrics = _read_metrics(run_dir)
+    metrics = dict(metrics) if metrics is not None else _read_metrics(run_dir)
     written: list[Path] = []
     if has("heatmap.csv") and not has("trajectory.csv"):
         written += _redraw_sweep(run_dir, metrics)

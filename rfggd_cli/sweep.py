@@ -303,12 +303,9 @@ def run_sweep(
     )
     if out_dir is not None:
         write_text_atomic(out_dir / "heatmap.csv", header + _lines(rows))
-        result.metrics["wall_seconds"] = time.perf_counter() - start
-        from rfggd_cli.plots import redraw
+        from rfggd_cli.experiment import finish_directory
 
-        write_json_atomic(out_dir / "metrics.json", result.metrics)
-        result.files = [out_dir / "heatmap.csv", *redraw(out_dir), out_dir / "metrics.json"]
-        write_json_atomic(out_dir / "metrics.json", result.metrics)
+        result.files = [out_dir / "heatmap.csv", *finish_directory(out_dir, result.metrics, start)]
     else:
         result.metrics["wall_seconds"] = time.perf_counter() - start
     return result

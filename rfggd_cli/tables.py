@@ -3,7 +3,9 @@
 ``trajectory.csv``: step, t, state columns, input columns (and ``delta`` with a CLF), the
 certificate values (barrier names, then the Lyapunov name), ``margin_<row>`` per QP row,
 ``reward`` (scenarios with a reward), scenario extras (the car's ``rear``, ``front``), the
-parameter columns and ``feasible``. The failing step, if any, is the last row (inputs NaN).
+parameter columns, ``feasible`` and ``status`` (the QP status of the step: optimal, infeasible,
+unbounded, or failed for a numerical fault). The failing step, if any, is the last row (inputs
+NaN), so a fault is recorded with its reason, never as zeros.
 ``iterations.csv``: iteration, candidate, parameter columns, time_to_infeasibility, case,
 accepted, trust_radius, objective, reward_sum.
 """
@@ -15,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rfggd_cli.adapt.rfggd import Candidate
+from rfggd_cli.qp.solve import STATUS_NAMES
 from rfggd_cli.rollout import Rollout
 from rfggd_cli.scenarios.base import Scenario
 
@@ -55,11 +58,12 @@ def trajectory_table(
         thetas = theta_path[:K]
     cols += list(scenario.param_names)
     data += list(np.asarray(thetas).T)
-    cols.append("feasible")
+    cols += ["feasible", "status"]
     feas = np.arange(K) < T
+    status = [STATUS_NAMES.get(int(c), "failed") for c in roll.status[:K, b]]
     rows = [
-        [int(v) if i == 0 else float(v) for i, v in enumerate(vals)] + [bool(f)]
-        for vals, f in zip(zip(*data, strict=True), feas, strict=True)
+        [int(v) if i == 0 else float(v) for i, v in enumerate(vals)] + [bool(f), st]
+        for vals, f, st in zip(zip(*data, strict=True), feas, status, strict=True)
     ]
     return cols, rows
 

@@ -49,6 +49,7 @@ def test_run_without_adaptation_writes_trajectory_and_metrics(tmp_path):
         assert col in traj
     assert len(traj["t"]) == 92  # 91 feasible steps and the failing one
     assert traj["feasible"][-1] == "false" and traj["feasible"][-2] == "true"
+    assert traj["status"][-1] == "infeasible" and set(traj["status"][:-1]) == {"optimal"}
     x = np.array([float(v) for v in traj["x"]])
     t = np.array([float(v) for v in traj["t"]])
     np.testing.assert_allclose(np.array([float(v) for v in traj["h1"]]), x - t, atol=1e-12)

@@ -11,6 +11,11 @@ s = ‖p_L − p_F‖ and s_d = (s_min + s_max)/2:
 
     π(t, x; θ) = argmin ‖u‖² + Q δ² s.t. the three CBF rows and the CLF row (and input bounds
     if configured),  r_t = −(1/ρ) log Σ_i exp(−ρ h_i)   (smooth minimum of the barriers).
+
+The leader's known velocity enters the conditions as ∂h/∂t: with the leader position carried as
+uncontrolled state coordinates (g = 0, f = v_L(t)), ∇_{p_L}h · v_L(t) is exactly the ∂h/∂t of the
+time-varying barrier h(t, p_F) = h(p_F, p_L(t)), and the Euler step moves the leader after the
+follower, as DESIGN.md §5 asks.
 """
 
 from __future__ import annotations

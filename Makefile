@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --upgrade pip setuptools wheel
 	$(BIN)/python -m pip install torch==2.13.0
 	$(BIN)/python -m pip install -e '.[dev]'
+	$(BIN)/python -m rfggd_cli.qp.warmup
 	touch $(STAMP)
 
 run: $(STAMP)

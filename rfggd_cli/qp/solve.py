@@ -208,5 +208,7 @@ def solve_arrays(
     B = q.shape[0]
     if P.ndim == 2:
         P = np.broadcast_to(P, (B, *P.shape))
-    arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in (P, q, G, h)]
+    # C-contiguous and writeable: numba compiles a separate kernel for read-only arrays (a
+    # broadcast P of a single problem is one), which would cost a second compilation
+    arrs = [np.require(a, np.float64, ["C", "W"]) for a in (P, q, G, h)]
     return _forward(*arrs, backend)

@@ -53,7 +53,20 @@ __all__ = [
 
 RUN_MARKERS = ("config.yaml", "metrics.json", "heatmap.csv", "trajectory.csv", "chunks")
 INTERRUPTED = "INTERRUPTED"
-_ARTIFACT_SUFFIXES = (".csv", ".png", ".gif")
+# the files rfggd writes (and so may remove on --overwrite); a user's own mydata.csv is kept
+_ARTIFACT_PATTERNS = (
+    "trajectory*.csv",
+    "iterations.csv",
+    "compare.csv",
+    "trajectory.png",
+    "heatmap.png",
+    "iterates.png",
+    "tti_vs_iteration.png",
+    "leader_follower.png",
+    "compare_panels.png",
+    "follow.gif",
+    "compare_follow.gif",
+)
 _TMP_PREFIX = ".tmp-"
 _FILE_MODE = 0o644
 
@@ -221,7 +234,7 @@ def _is_artifact(entry: Path) -> bool:
         name in RUN_MARKERS
         or name == INTERRUPTED
         or name.startswith(_TMP_PREFIX)
-        or entry.suffix in _ARTIFACT_SUFFIXES
+        or any(entry.match(pattern) for pattern in _ARTIFACT_PATTERNS)
     )
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, config_to_dict, dump_config_yaml, parse_config
+from rfggd_cli.errors import ConfigError
 from rfggd_cli.experiment import finish_directory, run_experiment
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.tables import trajectory_table
@@ -68,10 +69,16 @@ def run_compare(
     rows: list[dict[str, Any]] = []
     tables = {}
     scenario = build_scenario(config)
+    if scenario.reward is None:
+        raise ConfigError(
+            f"scenario: compare runs online adaptation, which improves a reward; scenario "
+            f"{config.scenario} has none (use it with leader_follower, or sweep "
+            f"adaptation.horizon)"
+        )
     for h in horizons:
         cfg = horizon_config(config, h)
         t0 = time.perf_counter()
-        res = run_experiment(cfg, progress=progress)
+        res = run_experiment(cfg, progress=progress, companion=False)
         wall = time.perf_counter() - t0
         sc = build_scenario(cfg)
         cols, trows = trajectory_table(sc, res.roll, 0, res.theta_path)

@@ -232,8 +232,8 @@ class AdaptationConfig(_Model):
 class CarConfig(_Model):
     """Paper Example 2: rear vehicle at t, front vehicle at 1 + c t, our car starts at x0 (m)."""
 
-    x0: StrictFloat = 0.5
-    c: StrictFloat = 0.3
+    x0: Annotated[StrictFloat, Field(ge=-1e6, le=1e6)] = 0.5
+    c: Annotated[StrictFloat, Field(ge=-1e6)] = 0.3
 
     @field_validator("c")
     @classmethod
@@ -357,7 +357,7 @@ class ExperimentConfig(_Model):
     their defaults, and raises ConfigError for cross-field problems."""
 
     scenario: str
-    dt: PositiveFloat
+    dt: PositiveFloat  # s
     steps: Annotated[StrictInt, Field(ge=1, le=MAX_STEPS)]
     seed: Annotated[StrictInt, Field(ge=0, le=2**32 - 1)] = 0
     car: CarConfig | None = None
@@ -365,6 +365,15 @@ class ExperimentConfig(_Model):
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     adaptation: AdaptationConfig = Field(default_factory=AdaptationConfig)
     sweep: SweepConfig | None = None
+
+    @field_validator("dt")
+    @classmethod
+    def _check_dt(cls, value: float) -> float:
+        if 0 < value < 1e-9:
+            raise ValueError(
+                f"must be at least 1e-9 s (1/dt bounds the class-K rates), got {value:g}"
+            )
+        return value
 
     @model_validator(mode="after")
     def _resolve(self) -> ExperimentConfig:

@@ -4,8 +4,9 @@
 * ``method: rfggd`` with ``horizon: 0`` — offline RFGGD (:mod:`rfggd_cli.adapt`) on the fixed
   horizon ``steps`` from x₀, at most ``iterations`` iterations; the run reports the initial and
   the adapted θ. For two-parameter scenarios the time-to-infeasibility map over the parameter box
-  (the config's ``sweep`` grid if it is over the parameters, else 50 × 50 over [0.1, 5]) is
-  computed as the background of the iterates figure.
+  (the config's ``sweep`` grid if it is over the parameters and covers the iterates, else 60 × 60
+  log-spaced from 0.05 to the parameter bound) is computed as the background of the iterates
+  figure.
 * ``method: rfggd`` with ``horizon: H > 0`` — online adaptation (:mod:`rfggd_cli.online`): one
   RFGGD step on an H-step look-ahead before every control step. The same run with constant
   θ₀ is written beside it (``trajectory_initial.csv``) for the comparison figure and animation.
@@ -26,13 +27,11 @@ import numpy as np
 
 from rfggd_cli.adapt.rfggd import RFGGD, AdaptResult, AdaptSettings
 from rfggd_cli.artifacts import write_csv_atomic, write_json_atomic, write_text_atomic
-from rfggd_cli.config import AxisSpec, ExperimentConfig, dump_config_yaml
+from rfggd_cli.config import ExperimentConfig, dump_config_yaml
 from rfggd_cli.progress import progress_bar
 from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.scenarios import Scenario, build_scenario
 from rfggd_cli.tables import iterations_table, trajectory_table
-
-DEFAULT_BACKGROUND = AxisSpec(start=0.1, stop=5.0, num=50)
 
 
 @dataclass
@@ -58,10 +57,11 @@ class RunResult:
             lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
         elif "horizon" in m:
             tti = m["time_to_infeasibility"]
+            const = m.get("constant_time_to_infeasibility")
             lines.append(
-                f"online RFGGD, H = {m['horizon']}: feasible for {tti} of {m['max_steps']} steps "
-                f"(constant θ: {m['constant_time_to_infeasibility']}); "
-                f"{m['accepted_updates']} accepted updates"
+                f"online RFGGD, H = {m['horizon']}: feasible for {tti} of {m['max_steps']} steps"
+                + (f" (constant θ: {const})" if const is not None else "")
+                + f"; {m['accepted_updates']} accepted updates"
             )
             lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
             if m.get("constant_reward_mean") is not None:
@@ -96,6 +96,7 @@ def adapt_settings(config: ExperimentConfig) -> AdaptSettings:
         shrink=a.shrink,
         learning_rate=a.learning_rate,
         paper_box=a.paper_box,
+        backend=config.controller.backend,
     )
 
 
@@ -121,9 +122,17 @@ def base_metrics(config: ExperimentConfig, scenario: Scenario, roll: Rollout) ->
 
 
 def run_experiment(
-    config: ExperimentConfig, *, out_dir: Path | None = None, progress: bool = False
+    config: ExperimentConfig,
+    *,
+    out_dir: Path | None = None,
+    progress: bool = False,
+    companion: bool = True,
 ) -> RunResult:
-    """Run the configured experiment; write artifacts into ``out_dir`` if given."""
+    """Run the configured experiment; write artifacts into ``out_dir`` if given.
+
+    ``companion=False`` skips the constant-θ comparison run of an online adaptation (the
+    compare command runs H = 0 itself).
+    """
     start = time.perf_counter()
     scenario = build_scenario(config)
     theta0 = scenario.theta0
@@ -137,11 +146,12 @@ def run_experiment(
             scenario, config.steps, a.horizon, adapt_settings(config), progress=progress
         )
         roll, theta_path, extra = online.roll, online.theta_path, online.metrics(scenario)
-        constant = rollout(scenario, theta0, config.steps, backend=config.controller.backend)
-        T0 = int(constant.time_to_infeasibility[0])
-        extra["constant_time_to_infeasibility"] = T0
-        if scenario.reward is not None and T0:
-            extra["constant_reward_mean"] = float(np.mean(constant.rewards[:T0, 0]))
+        if companion:
+            constant = rollout(scenario, theta0, config.steps, backend=config.controller.backend)
+            T0 = int(constant.time_to_infeasibility[0])
+            extra["constant_time_to_infeasibility"] = T0
+            if scenario.reward is not None and T0:
+                extra["constant_reward_mean"] = float(np.mean(constant.rewards[:T0, 0]))
     elif a.method == "rfggd":
         with progress_bar(progress, "RFGGD iterations", total=a.iterations) as bar:
             adapted = RFGGD(scenario, config.steps, adapt_settings(config)).run(

@@ -7,7 +7,8 @@ At control step k (state x_k, parameters θ_k):
    (ascend the limiting constraints' C1 at the failing look-ahead step) otherwise;
    ``verified``: the candidate is re-rolled over the same look-ahead and accepted only if it is
    at least as good (same rule as offline); a rejection halves the trust radius and retries, at
-   most ``MAX_TRIES`` times per control step, after which θ is kept; an acceptance grows it.
+   most ``MAX_TRIES`` times per control step and not below ``trust_radius_min``, after which θ
+   is kept; an acceptance grows it.
    ``paper``/``unconstrained``: the baseline updates, unverified;
 3. apply u_k = π_QP(t_k, x_k; θ_{k+1}) and step the true system.
 
@@ -82,7 +83,7 @@ def run_online(
                 )
                 accepted, rejected = accepted + acc, rejected + rej
             path[k] = theta
-            one = rollout(scenario, theta, 1, x0=x, t0=t)
+            one = rollout(scenario, theta, 1, x0=x, t0=t, backend=settings.backend)
             _copy_step(true, one, k)
             if not one.feasible[0]:
                 true.time_to_infeasibility[0] = k
@@ -96,29 +97,36 @@ def run_online(
 
 def _adapt_once(opt: RFGGD, scenario: Scenario, theta, x, t, horizon, radius, s: AdaptSettings):
     """One receding-horizon RFGGD step; returns (θ, radius, accepted, rejected)."""
-    cur = assess(scenario, theta, horizon, x0=x, t0=t)
+    cur = assess(scenario, theta, horizon, x0=x, t0=t, backend=s.backend)
     if cur.case == 1 and scenario.reward is None:
         return theta, radius, 0, 0
     if s.variant != "verified":
         new, _ = opt._paper_step(cur, theta)
-        return new, radius, 1, 0
-    # the backtracking sequence Δ, Δ·shrink, Δ·shrink², … is evaluated as one batched rollout;
-    # the first acceptable candidate wins, exactly as if they were tried one after the other
-    radii = [max(radius * s.shrink**i, s.trust_radius_min) for i in range(MAX_TRIES + 1)]
+        moved = int(not np.array_equal(new, theta))
+        return new, radius, moved, 0
+    # The backtracking sequence Δ, Δ·shrink, Δ·shrink², … (radii ≥ trust_radius_min, at most
+    # MAX_TRIES; it ends early where the LP finds no ascent) is evaluated as one batched
+    # rollout, and the first acceptable candidate wins: the same outcome as trying them one
+    # after the other. If none is accepted, θ is kept and the next control step starts from
+    # the shrunk radius, floored at trust_radius_min (online adaptation never stops).
+    radii = []
+    r = radius
+    while len(radii) < MAX_TRIES and r >= s.trust_radius_min:
+        radii.append(r)
+        r *= s.shrink
     ds = []
-    for r in radii[:MAX_TRIES]:
+    for r in radii:
         d = opt.direction(cur, theta, r)
         if float(cur.direction @ d) <= 1e-14 * (1 + np.abs(cur.direction).sum()):
             break
         ds.append(d)
     if not ds:
         return theta, radius, 0, 0
-    # (with a tiny LP objective at radii[len(ds)] the sequential search would stop there)
-    cands = evaluate_many(scenario, theta + np.array(ds), horizon, x0=x, t0=t)
+    cands = evaluate_many(scenario, theta + np.array(ds), horizon, x0=x, t0=t, backend=s.backend)
     for i, cand in enumerate(cands):
         if better(cand, cur, horizon):
             return theta + ds[i], min(radii[i] * s.grow, s.trust_radius_max), 1, i
-    return theta, radii[len(ds)], 0, len(ds)
+    return theta, max(radii[len(ds) - 1] * s.shrink, s.trust_radius_min), 0, len(ds)
 
 
 def _empty_rollout(steps: int, n_x: int, n_z: int, p: int, theta: np.ndarray) -> Rollout:

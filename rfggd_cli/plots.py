@@ -1199,6 +1199,8 @@ def _horizon_files(run_dir: Path) -> list[tuple[int, Path]]:
 
 def _redraw_compare(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """compare_panels.png of every horizon and compare_follow.gif of the smallest and largest."""
+    if metrics.get("scenario") not in (None, "", "leader_follower"):
+        return []  # the panels and the animation are of the leader-follower scene
     horizons = _horizon_files(run_dir)
     if not horizons:
         raise ConfigError(f"{run_dir}: compare.csv without trajectory_H<h>.csv files to plot")

@@ -27,6 +27,7 @@ import hashlib
 import json
 import math
 import time
+import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -228,8 +229,20 @@ def _read_chunk(path: Path) -> list[list[str]]:
 
 
 def _check_resume(out_dir: Path, plan: dict[str, Any]) -> None:
+    """A directory can be resumed if it holds a sweep of this very plan (or nothing of a run);
+    its metrics.json, if any, is removed first: until the sweep ends it is not complete."""
     p = out_dir / CHUNK_DIR / PLAN_FILE
     if not p.exists():
+        others = [
+            n
+            for n in ("trajectory.csv", "compare.csv", "metrics.json", "heatmap.csv")
+            if (out_dir / n).exists()
+        ]
+        if others:
+            raise ConfigError(
+                f"{out_dir}: --resume: not a sweep directory (it holds {', '.join(others)} but "
+                "no chunks/plan.json); rerun with --overwrite or another --out"
+            )
         return
     try:
         old = json.loads(p.read_text())
@@ -240,6 +253,7 @@ def _check_resume(out_dir: Path, plan: dict[str, Any]) -> None:
             f"{out_dir}: --resume: this directory holds a sweep of a different config "
             "(or chunk size); rerun with --overwrite or another --out"
         )
+    (out_dir / "metrics.json").unlink(missing_ok=True)
 
 
 # -- the sweep -----------------------------------------------------------------------------------
@@ -320,6 +334,7 @@ def _run_on_dask(config, chunks, todo, finish, *, scheduler, workers) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
 
     data = config_to_dict(config)
+    run_id = uuid.uuid4().hex  # task keys unique across clients sharing a scheduler
     cluster = None
     try:
         if scheduler is not None:
@@ -338,7 +353,7 @@ def _run_on_dask(config, chunks, todo, finish, *, scheduler, workers) -> None:
                     _chunk_task,
                     data,
                     chunks[i],
-                    key=f"rfggd-chunk-{i}-{id(data)}",
+                    key=f"rfggd-chunk-{i}-{run_id}",
                     retries=3,
                     pure=False,
                 ): i

@@ -156,7 +156,7 @@ def make_run(directory: Path) -> None:
         "heatmap.csv",
         "iterations.csv",
         "heatmap.png",
-        "anim.gif",
+        "follow.gif",
         "INTERRUPTED",
     ):
         (directory / name).write_text("x")
@@ -203,8 +203,10 @@ def test_overwrite_removes_only_artifacts(tmp_path: Path) -> None:
     (run / "data").mkdir()
     (run / "data" / "keep.csv").write_text("mine")
     (run / ".tmp-abc-heatmap.csv").write_text("stale")
+    (run / "mydata.csv").write_text("mine")  # not a name rfggd writes
+    (run / "iterates.png").write_text("figure")
     assert prepare_output_dir(run, overwrite=True) == run
-    assert sorted(p.name for p in run.iterdir()) == ["data", "notes.txt"]
+    assert sorted(p.name for p in run.iterdir()) == ["data", "mydata.csv", "notes.txt"]
     assert (run / "data" / "keep.csv").read_text() == "mine"
 
 

@@ -109,3 +109,14 @@ def test_baselines_run_all_iterations_without_verification(variant):
     assert 91 < res.final_time_to_infeasibility < 142  # improves, but does not reach the limit
     steps = np.diff(np.array([c.theta for c in res.history]), axis=0)
     assert np.abs(steps).max() <= 0.01 * 100 + 1e-9  # β · box
+
+
+def test_a_numerical_fault_is_never_scored_as_an_improvement():
+    from rfggd_cli.adapt.rfggd import better, evaluate
+
+    sc = car_scenario()
+    fault = evaluate(sc, np.array([3.0, 1.0]), 150, x0=np.array([np.nan]))
+    assert fault.T == 0 and fault.infeasibility == float("inf")
+    infeasible_at_0 = evaluate(sc, np.array([0.1, 0.1]), 150)
+    assert infeasible_at_0.T == 0 and 0 < infeasible_at_0.infeasibility < float("inf")
+    assert not better(fault, infeasible_at_0, 150)

@@ -5,9 +5,14 @@ Given a rollout of θ with T feasible steps over a horizon of ``steps``:
 * **Case 1** (θ feasible, T = steps): direction d = argmax ⟨∇θR, d⟩ over the linearised feasible
   set F = {d : e_t + ∇θe_t d ≥ 0, t < T} ∩ {‖d‖∞ ≤ Δ} ∩ {θ_lo ≤ θ + d ≤ θ_hi}.
 * **Case 2** (θ T-feasible): at the failing step T the minimum-slack problem
-  min Σ s_j² s.t. G z ≤ C1 + s, s ≥ 0 gives the limiting set L = {j : s_j > 0}; the ascent direction
-  is d_L = Σ_{j∈L} s_j ∇θ C1_j (the negative gradient of the infeasibility ½Σ s_j², by the envelope
-  theorem), and d = argmax ⟨d_L, d⟩ over the same F (for T = 0, F is only the box and the bounds).
+  min Σ s_j² s.t. G z ≤ C1 + s, s ≥ 0 gives the limiting set L = {j : s_j > 0}; as in the paper we
+  ascend the u-independent parts C1_j of the limiting constraints, weighted by how much each must
+  be relaxed: d_L = Σ_{j∈L} s_j ∇θ C1_j (∇θ through x_T's dependence on θ). Where G does not
+  depend on θ (the car) this is exactly −∇θ ½Σ s_j² by the envelope theorem; where it does (G
+  depends on x_T in the leader-follower) the G-term of that gradient is left out, as in the
+  paper. d = argmax ⟨d_L, d⟩ over the same F (for T = 0, F is only the box and the bounds).
+  A failing step that is not an infeasible QP (a numerical failure or NaN state) scores an
+  infinite infeasibility, so it can never be accepted as an improvement.
 
 Variants (``adaptation.variant``):
 
@@ -34,6 +39,7 @@ import torch
 
 from rfggd_cli.adapt.lp import DirectionLP, linearised_rows
 from rfggd_cli.qp import diagnose_infeasibility
+from rfggd_cli.qp._kernels import INFEASIBLE
 from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.scenarios.base import Scenario
 from rfggd_cli.sensitivity import RolloutJacobians, rollout_jacobians
@@ -54,6 +60,7 @@ class AdaptSettings:
     shrink: float = 0.5
     learning_rate: float = 0.01
     paper_box: float = 100.0
+    backend: str = "fast"  # QP backend of every rollout (controller.backend)
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -120,10 +127,11 @@ def evaluate_many(
     *,
     x0: np.ndarray | None = None,
     t0: float | None = None,
+    backend: str = "fast",
 ) -> list[Assessment]:
     """Roll out a batch of θ (K, n_θ) in one batched rollout and score each (see ``evaluate``)."""
     thetas = np.atleast_2d(thetas)
-    roll = rollout(scenario, thetas, steps, x0=x0, t0=t0)
+    roll = rollout(scenario, thetas, steps, x0=x0, t0=t0, backend=backend)
     out = []
     for b in range(thetas.shape[0]):
         T = int(roll.time_to_infeasibility[b])
@@ -131,11 +139,15 @@ def evaluate_many(
         if T >= steps:
             out.append(Assessment(roll, T, 1, 0.0, reward, None, b=b))
             continue
-        diag = diagnose_infeasibility(
-            torch.from_numpy(roll.G[T, b]), torch.from_numpy(roll.C1[T, b])
-        )
+        G, C1 = roll.G[T, b], roll.C1[T, b]
+        if roll.status[T, b] != INFEASIBLE or not (np.isfinite(G).all() and np.isfinite(C1).all()):
+            sl = np.zeros(C1.shape[0])  # a fault, not an infeasible QP: no direction, worst score
+            out.append(Assessment(roll, T, 2, float("inf"), reward, sl, b=b))
+            continue
+        diag = diagnose_infeasibility(torch.from_numpy(G), torch.from_numpy(C1))
         sl = np.where(diag.limiting.numpy(), diag.slacks.numpy(), 0.0)
-        out.append(Assessment(roll, T, 2, 0.5 * float(sl @ sl), reward, sl, b=b))
+        score = 0.5 * float(sl @ sl) if np.isfinite(sl).all() else float("inf")
+        out.append(Assessment(roll, T, 2, score, reward, np.nan_to_num(sl), b=b))
     return out
 
 
@@ -146,9 +158,10 @@ def evaluate(
     *,
     x0: np.ndarray | None = None,
     t0: float | None = None,
+    backend: str = "fast",
 ) -> Assessment:
     """Roll out θ and score it: horizon T, case, infeasibility at the failing step, reward."""
-    return evaluate_many(scenario, theta, steps, x0=x0, t0=t0)[0]
+    return evaluate_many(scenario, theta, steps, x0=x0, t0=t0, backend=backend)[0]
 
 
 def differentiate(scenario: Scenario, a: Assessment) -> Assessment:
@@ -166,9 +179,10 @@ def assess(
     *,
     x0: np.ndarray | None = None,
     t0: float | None = None,
+    backend: str = "fast",
 ) -> Assessment:
     """evaluate + differentiate."""
-    return differentiate(scenario, evaluate(scenario, theta, steps, x0=x0, t0=t0))
+    return differentiate(scenario, evaluate(scenario, theta, steps, x0=x0, t0=t0, backend=backend))
 
 
 def better(new: Assessment, old: Assessment, steps: int) -> bool:
@@ -215,7 +229,7 @@ class RFGGD:
         iteration (progress bars)."""
         s, steps = self.settings, self.steps
         theta = np.asarray(theta0, dtype=float).copy()
-        cur = assess(self.scenario, theta, steps)
+        cur = assess(self.scenario, theta, steps, backend=s.backend)
         initial = cur.roll
         radius = s.trust_radius
         hist = [self._record(0, 0, theta, cur, True, radius, 0.0)]
@@ -228,7 +242,7 @@ class RFGGD:
                 break
             if s.variant != "verified":
                 theta, obj = self._paper_step(cur, theta)
-                cur = assess(self.scenario, theta, steps)
+                cur = assess(self.scenario, theta, steps, backend=s.backend)
                 hist.append(self._record(it, 1, theta, cur, True, np.nan, obj))
                 path.append(theta.copy())
                 if callback is not None:
@@ -243,7 +257,7 @@ class RFGGD:
                     hist.append(self._record(it, k, theta + d, cur, False, radius, obj))
                     radius = 0.0  # no ascent direction in F: a smaller box cannot help
                     break
-                cand = evaluate(self.scenario, theta + d, steps)
+                cand = evaluate(self.scenario, theta + d, steps, backend=s.backend)
                 ok = better(cand, cur, steps)
                 hist.append(self._record(it, k, theta + d, cand, ok, radius, obj))
                 if ok:

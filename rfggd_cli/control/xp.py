@@ -1,8 +1,9 @@
 """A tiny array namespace so that each model function is written once for NumPy and for torch.
 
-The primal rollout runs in NumPy (a microsecond per operation on small arrays); the derivative
-pass evaluates the *same* functions on torch tensors under ``torch.func`` (jacfwd/vmap). Model
-code calls ``xp = namespace(x)`` and then only the functions below.
+The rollout runs in NumPy (a microsecond per operation on small arrays) and its sensitivities
+evaluate the *same* functions on complex NumPy arrays (complex step, :mod:`rfggd_cli.complex_step`);
+the independent reverse-mode check in the tests evaluates them on torch tensors. Model code calls
+``xp = namespace(x)`` and then only the functions below.
 """
 
 from __future__ import annotations
@@ -103,7 +104,7 @@ TORCH = _TorchNS()
 
 
 def namespace(x: Any):
-    """The namespace of an array: TORCH for tensors (also under torch.func), else NUMPY."""
+    """The namespace of an array: TORCH for tensors, else NUMPY."""
     return TORCH if isinstance(x, torch.Tensor) else NUMPY
 
 

@@ -241,6 +241,10 @@ def _goldfarb_idnani(J, c, G, h, x, lam, act, max_iter):
                 lam[idx[a]] -= t * r[a]
             lam_p += t
             if t2 <= t1:
+                if m >= n:
+                    # n independent normals are active, so z should vanish; a nonzero z here
+                    # is rounding on nearly parallel rows: leave the problem to Clarabel
+                    return NOT_CONVERGED
                 lam[ip] = lam_p
                 act[ip] = True
                 idx[m] = ip
@@ -253,10 +257,6 @@ def _goldfarb_idnani(J, c, G, h, x, lam, act, max_iter):
             for a in range(kblock, m - 1):
                 idx[a] = idx[a + 1]
             m -= 1
-            if m >= n + 1:
-                return NOT_CONVERGED
-        if m > n:
-            return NOT_CONVERGED
     return NOT_CONVERGED
 
 

@@ -16,7 +16,7 @@ which serves both directions:
   (rows of inactive constraints are zero);
 * forward mode (``jvp``): the tangent dz for given tangents of the data.
 
-One-sided conventions (documented choices, tested in ``tests/qp/test_kkt.py``)
+One-sided conventions (documented choices, tested in ``tests/qp/test_grad.py``)
 --------------------------------------------------------------------------
 * **Weakly active constraint** (margin 0, λ_i = 0: strict complementarity fails). The solution map
   has a kink there. We use A = {λ_i > τ}, i.e. such a constraint is treated as *inactive*. The

@@ -132,3 +132,21 @@ def test_nonfinite_data_is_failed_not_crash():
         t([[1.0], [1.0]]),
     )
     assert sol.status.tolist() == ["optimal", "failed"]
+
+
+def test_nearly_parallel_active_rows_fall_back_cleanly():
+    """n independent active normals plus a nearly parallel violated row: the dual active set
+    must not grow past n (it hands the problem to Clarabel instead)."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        g = rng.normal(size=2)
+        G = np.vstack([g, g + rng.normal(size=2) * 1e-4, rng.normal(size=(2, 2))])
+        h = rng.uniform(-0.5, 0.5, size=4)
+        P, q = np.eye(2), rng.normal(size=2) * 3
+        sol = solve_qp(t(P), t(q), t(G), t(h))
+        z_ref, _, status = cvxpy_clarabel(P, q, G, h)
+        if status == "optimal":
+            assert sol.status == "optimal"
+            np.testing.assert_allclose(sol.z.numpy(), z_ref, atol=1e-6)
+        else:
+            assert sol.status == "infeasible"

@@ -47,6 +47,17 @@ class AffineBarrier(Certificate):
         return h, 0.0 * h + self.c1, grad
 
 
+def _squared_distance(t, x, dims, center, n_x):
+    """(‖p − c‖², 0, ∇ₓ = 2(p − c) on ``dims``) for the position p = x[dims]."""
+    xp = namespace(x)
+    zero = xp.zeros_like(as_time(t, x))
+    diffs = [x[..., d] - c for d, c in zip(dims, center, strict=True)]
+    cols = [zero] * n_x
+    for d, dd in zip(dims, diffs, strict=True):
+        cols[d] = 2.0 * dd
+    return sum(dd * dd for dd in diffs), zero, xp.stack(cols, -1)
+
+
 @dataclass(frozen=True)
 class DiskObstacle(Certificate):
     """h(x) = ‖p − o‖² − r² for the position p = x[dims] and a static disc (centre o, radius r)."""
@@ -59,15 +70,8 @@ class DiskObstacle(Certificate):
     dims: tuple[int, ...] = (0, 1)
 
     def value_and_grads(self, t, x):
-        xp = namespace(x)
-        tt = as_time(t, x)
-        diffs = [x[..., d] - c for d, c in zip(self.dims, self.center, strict=True)]
-        h = sum(dd * dd for dd in diffs) - self.radius**2
-        zero = xp.zeros_like(tt)
-        cols = [zero] * self.n_x
-        for d, dd in zip(self.dims, diffs, strict=True):
-            cols[d] = 2.0 * dd
-        return h, zero, xp.stack(cols, -1)
+        d2, zero, grad = _squared_distance(t, x, self.dims, self.center, self.n_x)
+        return d2 - self.radius**2, zero, grad
 
 
 def _relative(x):
@@ -191,12 +195,4 @@ class GoalLyapunov(Certificate):
     dims: tuple[int, ...] = (0, 1)
 
     def value_and_grads(self, t, x):
-        xp = namespace(x)
-        tt = as_time(t, x)
-        diffs = [x[..., d] - c for d, c in zip(self.dims, self.goal, strict=True)]
-        V = sum(dd * dd for dd in diffs)
-        zero = xp.zeros_like(tt)
-        cols = [zero] * self.n_x
-        for d, dd in zip(self.dims, diffs, strict=True):
-            cols[d] = 2.0 * dd
-        return V, zero, xp.stack(cols, -1)
+        return _squared_distance(t, x, self.dims, self.goal, self.n_x)

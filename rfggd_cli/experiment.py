@@ -19,7 +19,7 @@ iterations.csv, heatmap.csv for an offline adaptation), figures, and metrics.jso
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -85,19 +85,11 @@ def _fmt(params: dict[str, float]) -> str:
 
 
 def adapt_settings(config: ExperimentConfig) -> AdaptSettings:
+    """The RFGGD settings of a config: every ``adaptation:`` key AdaptSettings knows, and the QP
+    backend of ``controller.backend``."""
     a = config.adaptation
-    return AdaptSettings(
-        variant=a.variant,
-        iterations=a.iterations,
-        trust_radius=a.trust_radius,
-        trust_radius_min=a.trust_radius_min,
-        trust_radius_max=a.trust_radius_max,
-        grow=a.grow,
-        shrink=a.shrink,
-        learning_rate=a.learning_rate,
-        paper_box=a.paper_box,
-        backend=config.controller.backend,
-    )
+    names = [f.name for f in fields(AdaptSettings) if f.name != "backend"]
+    return AdaptSettings(**{n: getattr(a, n) for n in names}, backend=config.controller.backend)
 
 
 def base_metrics(config: ExperimentConfig, scenario: Scenario, roll: Rollout) -> dict[str, Any]:

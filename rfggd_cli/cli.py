@@ -14,31 +14,23 @@ then calls one library function. Errors are reported by :func:`_reported`:
 
 from __future__ import annotations
 
-import importlib.metadata
 import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import click
 import typer
-from pydantic import ValidationError
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
 
-from rfggd_cli.artifacts import default_output_dir, mark_interrupted, prepare_output_dir
-from rfggd_cli.config import (
-    ExperimentConfig,
-    config_to_dict,
-    dump_config_yaml,
-    load_config,
-    parse_config,
-    validation_problems,
-)
 from rfggd_cli.errors import ConfigError, RfggdError
+
+if TYPE_CHECKING:  # the heavy modules are imported inside the commands that use them
+    from rich.console import Console
+    from rich.table import Table
+
+    from rfggd_cli.config import ExperimentConfig
 
 __all__ = ["app", "main"]
 
@@ -101,6 +93,8 @@ DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks of erro
 
 
 def _stderr() -> Console:
+    from rich.console import Console
+
     return Console(stderr=True, highlight=False, soft_wrap=True)
 
 
@@ -109,6 +103,8 @@ def _one_line(text: str) -> str:
 
 
 def _print_error(line: str) -> None:
+    from rich.text import Text
+
     _stderr().print(Text.assemble(("error: ", "bold red"), _one_line(line)), soft_wrap=True)
 
 
@@ -125,7 +121,11 @@ def _report(exc: Exception) -> typer.Exit:
         for problem in exc.problems:
             _print_error(problem)
         return typer.Exit(EXIT_BAD_INPUT)
+    from pydantic import ValidationError
+
     if isinstance(exc, ValidationError):
+        from rfggd_cli.config import validation_problems
+
         for problem in validation_problems(exc):
             _print_error(problem)
         return typer.Exit(EXIT_BAD_INPUT)
@@ -142,6 +142,8 @@ def _interrupted(session: _Session) -> None:
     if session.out is None:
         console.print("interrupted", soft_wrap=True, markup=False)
         return
+    from rfggd_cli.artifacts import mark_interrupted
+
     try:
         mark_interrupted(session.out, reason="interrupted by the user (Ctrl-C)")
     except OSError as exc:
@@ -175,6 +177,8 @@ def _reported(debug: bool) -> Iterator[_Session]:
 
 
 def _version() -> str:
+    import importlib.metadata
+
     try:
         return importlib.metadata.version("rfggd")
     except importlib.metadata.PackageNotFoundError:
@@ -193,6 +197,8 @@ def _output_dir(
     config_path: Path, command: str, out: Path | None, *, overwrite: bool, resume: bool = False
 ) -> Path:
     """``--out`` or the default run directory, prepared for writing."""
+    from rfggd_cli.artifacts import default_output_dir, prepare_output_dir
+
     target = out if out is not None else default_output_dir(config_path, command)
     return prepare_output_dir(target, overwrite=overwrite, resume=resume)
 
@@ -212,6 +218,8 @@ def _with_cluster(
     """The config with ``--scheduler`` / ``--workers`` replacing ``sweep.scheduler/workers``."""
     if scheduler is None and workers is None:
         return config
+    from rfggd_cli.config import config_to_dict, parse_config
+
     data = config_to_dict(config)
     sweep = data["sweep"]
     sweep.pop("scheduler", None)
@@ -332,6 +340,8 @@ def run(
             raise ConfigError("--scheduler and --workers exclude each other: give one of them")
         if resume and out is None:
             raise ConfigError("--resume: give --out DIR, the run directory to continue")
+        from rfggd_cli.config import load_config
+
         experiment = load_config(config, overrides or ())
         if scheduler is not None:
             _with_cluster_address(scheduler)
@@ -384,6 +394,8 @@ def sweep(
             raise ConfigError("--scheduler and --workers exclude each other: give one of them")
         if resume and out is None:
             raise ConfigError("--resume: give --out DIR, the sweep directory to continue")
+        from rfggd_cli.config import load_config
+
         experiment = load_config(config, overrides or ())
         if experiment.sweep is None:
             raise ConfigError("sweep: the config has no sweep block (add sweep.axes)")
@@ -480,6 +492,8 @@ def compare(
         from rfggd_cli.compare_methods import parse_methods
 
         names = parse_methods(methods) if methods is not None else []
+        from rfggd_cli.config import load_config
+
         experiment = load_config(config, overrides or ())
         from rfggd_cli.compare import run_compare
 
@@ -527,14 +541,22 @@ def validate(
 ) -> None:
     """Check a config and print it resolved (defaults filled, overrides applied)."""
     with _reported(debug):
+        from rfggd_cli.config import load_config
+
         experiment = load_config(config, overrides or ())
         if not quiet:
+            from rfggd_cli.config import dump_config_yaml
+
             typer.echo(dump_config_yaml(experiment), nl=False)
             for line in experiment.spec.describe(experiment):
                 typer.echo(line)
 
 
 def _scenario_table(names: Sequence[str]) -> Table:
+    from pydantic import ValidationError
+    from rich.table import Table
+    from rich.text import Text
+
     from rfggd_cli.scenarios.registry import find_scenario
 
     table = Table(caption="* class-K rate (1/s), kept in 0 <= p <= 1/dt")
@@ -569,6 +591,8 @@ def scenarios(quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
             for name in names:
                 typer.echo(name)
             return
+        from rich.console import Console
+
         Console(highlight=False).print(_scenario_table(names))
 
 

@@ -19,6 +19,14 @@ At control step k (state x_k, parameters θ_k):
 3. apply u_k = π_QP(t_k, x_k; θ_{k+1}) and step the true system.
 
 H = 0 means constant parameters (no adaptation). The trust radius persists across control steps.
+
+**Look-aheads are reused.** θ_{k+1} was rolled out from x_k (the look-ahead of step 1, or the
+candidate that was accepted), so u_k is that rollout's first input, x_{k+1} its second state,
+and its steps 1 … H − 1 are the first H − 1 steps of the look-ahead of step k + 1: that one
+costs a single new step (:func:`~rfggd_cli.rollout.shift_lookahead`) instead of H, and the true
+step costs nothing. Times are computed from the absolute step index (``k0``), so the reused
+look-ahead is bit for bit the one a fresh rollout gives (tested). What remains per control step
+is the sensitivity pass, the direction LP and the candidates' batched rollout.
 """
 
 from __future__ import annotations
@@ -27,14 +35,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfggd_cli.adapt.assess import better
+from rfggd_cli.adapt.assess import Assessment, assess_rollout, better
 from rfggd_cli.adapt.rfggd import RFGGD, AdaptSettings
 from rfggd_cli.adapt.starts import rank_key, sobol_starts
 from rfggd_cli.progress import progress_bar
-from rfggd_cli.rollout import Rollout, rollout
+from rfggd_cli.rollout import Rollout, rollout, shift_lookahead
 from rfggd_cli.scenarios.base import Scenario
 
 MAX_TRIES = 3  # radii evaluated per verified step (one batched rollout)
+
+# (θ, radius, accepted, rejected, (look-ahead T, limiting rows), θ's own look-ahead or None)
+Adapted = tuple[np.ndarray, float, int, int, tuple[int, tuple[str, ...]], "Assessment | None"]
 
 
 @dataclass
@@ -42,7 +53,8 @@ class OnlineResult:
     """The true closed loop (``roll``, with per-step θ in ``theta_path`` (steps, n_θ)).
 
     accepted: accepted updates; rejected: evaluated candidates that were not; rollouts and
-    sensitivity_passes: the look-ahead work done (each over H steps).
+    sensitivity_passes: the look-ahead work done (each over H steps; a look-ahead shifted from
+    the last control step costs one step and is counted in ``reused_lookaheads``, not here).
     """
 
     roll: Rollout
@@ -53,6 +65,7 @@ class OnlineResult:
     theta0: np.ndarray
     rollouts: int = 0
     sensitivity_passes: int = 0
+    reused_lookaheads: int = 0  # look-aheads shifted from the last step, not rolled out
     lookahead: list[tuple[int, tuple[str, ...]]] | None = None  # per step: (T, limiting rows)
 
     def metrics(self, scenario: Scenario) -> dict:
@@ -63,6 +76,7 @@ class OnlineResult:
             "accepted_updates": self.accepted,
             "rejected_candidates": self.rejected,
             "lookahead_rollouts": self.rollouts,
+            "reused_lookaheads": self.reused_lookaheads,
             "sensitivity_passes": self.sensitivity_passes,
             "params_initial": scenario.params_dict(self.theta0),
             "params_final": scenario.params_dict(valid[-1]),
@@ -96,45 +110,62 @@ def run_online(
     accepted = rejected = 0
     lookahead: list[tuple[int, tuple[str, ...]]] = []
     x = np.asarray(scenario.x0, dtype=float)
+    ahead: Rollout | None = None  # this step's look-ahead of θ, shifted from the last one
+    reused = 0
     with progress_bar(progress, f"online RFGGD (H = {horizon})", total=steps) as bar:
         for k in range(steps):
-            t = scenario.t0 + k * dt
+            used = None
             if opt is not None:
-                theta, radius, acc, rej, seen = adapt_once(opt, theta, x, t, radius)
+                theta, radius, acc, rej, seen, used = adapt_once(opt, theta, x, k, radius, ahead)
                 accepted, rejected = accepted + acc, rejected + rej
+                reused += ahead is not None
                 lookahead.append(seen)
             path[k] = theta
-            one = rollout(scenario, theta, 1, x0=x, t0=t, backend=settings.backend)
-            _copy_step(true, one, k)
-            if not one.feasible[0]:
+            if used is not None:  # u_k is the first input of θ's own look-ahead from x_k
+                one, b = used.roll, used.b
+            else:
+                one, b = rollout(scenario, theta, 1, x0=x, k0=k, backend=settings.backend), 0
+            _copy_step(true, one, k, b)
+            if one.time_to_infeasibility[b] == 0:
                 true.time_to_infeasibility[0] = k
                 break
-            x = one.x[1, 0]
+            x = one.x[1, b]
             true.x[k + 1, 0] = x
+            ahead = None if used is None else shift_lookahead(scenario, one, b, k,
+                                                              backend=settings.backend)  # fmt: skip
             bar.advance()
     true.theta = path[:1].copy()
     work = (opt.rollouts, opt.sensitivity_passes) if opt is not None else (0, 0)
     seen = lookahead if opt is not None else None
-    return OnlineResult(true, path, accepted, rejected, horizon, start, *work, seen)
+    return OnlineResult(true, path, accepted, rejected, horizon, start, *work, reused, seen)
 
 
 def adapt_once(
-    opt: RFGGD, theta: np.ndarray, x: np.ndarray, t: float, radius: float
-) -> tuple[np.ndarray, float, int, int, tuple[int, tuple[str, ...]]]:
-    """The adaptation of one control step (module docstring); returns (θ, radius, accepted
-    updates, rejected candidates, (the look-ahead's feasible steps, its limiting rows))."""
+    opt: RFGGD, theta: np.ndarray, x: np.ndarray, k: int, radius: float,
+    ahead: Rollout | None = None,
+) -> Adapted:  # fmt: skip
+    """The adaptation of control step k (module docstring); returns (θ, radius, accepted
+    updates, rejected candidates, (the look-ahead's feasible steps, its limiting rows), the
+    assessment of the returned θ's look-ahead from x_k, or None when it was not rolled out).
+
+    ``ahead``: θ's look-ahead from x_k when the last step already holds it (shifted by
+    :func:`~rfggd_cli.rollout.shift_lookahead`), so it is not rolled out again."""
     s = opt.settings
-    cur = opt.evaluate(theta, x0=x, t0=t)[0]
+    if ahead is not None and np.array_equal(ahead.theta[0], theta):
+        cur = assess_rollout(opt.scenario, ahead, opt.steps)[0]
+    else:
+        cur = opt.evaluate(theta, x0=x, k0=k)[0]
     seen = (cur.T, cur.limiting)
     if cur.case == 1 and opt.scenario.reward is None:
-        return theta, radius, 0, 0, seen
+        return theta, radius, 0, 0, seen, cur
     cur = opt.differentiate(cur)
     if s.variant != "verified":
         new, _ = opt.baseline_step(cur)
-        return new, radius, int(not np.array_equal(new, theta)), 0, seen
+        changed = not np.array_equal(new, theta)
+        return new, radius, int(changed), 0, seen, None if changed else cur
     accepted = rejected = 0
     for _ in range(s.max_updates_per_step):
-        bt = opt.step(cur, radius, max_tries=MAX_TRIES, batch=MAX_TRIES, x0=x, t0=t)
+        bt = opt.step(cur, radius, max_tries=MAX_TRIES, batch=MAX_TRIES, x0=x, k0=k)
         if bt.accepted is None:
             evaluated = [trial for trial in bt.trials if trial.ascent]
             rejected += len(evaluated)
@@ -146,21 +177,29 @@ def adapt_once(
         theta = bt.accepted.theta
         radius = min(bt.accepted.radius * s.grow, s.trust_radius_max)
         if bt.accepted.assessment.case == 1:
+            cur = bt.accepted.assessment
             break  # the look-ahead is feasible: no more Case-2 updates at this step
         cur = opt.differentiate(bt.accepted.assessment)
     if cur.case == 2 and opt.start_points is not None:
-        theta, jumped = _global_look(opt, cur, x, t)
-        accepted += jumped
-    return theta, radius, accepted, rejected, seen
+        found = _global_look(opt, cur, x, k)
+        if found is not None:
+            theta, cur = found.theta.copy(), found
+            accepted += 1
+    return (
+        theta,
+        radius,
+        accepted,
+        rejected,
+        seen,
+        cur if np.array_equal(cur.theta, theta) else None,
+    )
 
 
-def _global_look(opt: RFGGD, cur, x: np.ndarray, t: float) -> tuple[np.ndarray, int]:
+def _global_look(opt: RFGGD, cur: Assessment, x: np.ndarray, k: int) -> Assessment | None:
     """The best start point over the current look-ahead, if it beats ``cur`` (module doc)."""
-    cands = opt.evaluate(opt.start_points, x0=x, t0=t)
+    cands = opt.evaluate(opt.start_points, x0=x, k0=k)
     best = min(cands, key=lambda a: rank_key(a.T, a.infeasibility, a.reward))
-    if better(best, cur, opt.steps):
-        return best.theta.copy(), 1
-    return cur.theta, 0
+    return best if better(best, cur, opt.steps) else None
 
 
 def _empty_rollout(steps: int, n_x: int, n_z: int, p: int, theta: np.ndarray) -> Rollout:
@@ -182,6 +221,7 @@ def _empty_rollout(steps: int, n_x: int, n_z: int, p: int, theta: np.ndarray) ->
     )
 
 
-def _copy_step(true: Rollout, one: Rollout, k: int) -> None:
+def _copy_step(true: Rollout, one: Rollout, k: int, b: int = 0) -> None:
+    """Step 0 of cell ``b`` of ``one`` as step k of the true closed loop."""
     for name in ("z", "lam", "active", "margins", "C1", "G", "rewards", "status"):
-        getattr(true, name)[k] = getattr(one, name)[0]
+        getattr(true, name)[k, 0] = getattr(one, name)[0, b]

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from rfggd_cli.control.dynamics import ControlAffine
 from rfggd_cli.qp.batch import solve_arrays
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.scenarios.base import Scenario
@@ -79,6 +81,7 @@ def rollout(
     *,
     x0: np.ndarray | None = None,
     t0: float | None = None,
+    k0: int = 0,
     backend: str = "fast",
     record: bool = True,
     truth: Callable[[np.ndarray], Scenario] | None = None,
@@ -86,6 +89,11 @@ def rollout(
     safety: bool = False,
 ) -> Rollout:
     """Roll out the closed loop for a batch of parameters θ (B, n_θ) (or one θ (n_θ,)).
+
+    Step k runs at t = t0 + (k0 + k)·Δt (t0: the scenario's start time by default): a look-ahead
+    from control step k0 passes ``k0`` rather than its own start time, so a time is the same
+    float whichever look-ahead computes it (an online look-ahead shifted by one step equals the
+    next one bit for bit, :func:`shift_lookahead`).
 
     ``record=False`` (sweeps) keeps only what a summary needs: time to infeasibility, the
     per-step status and the rewards; the other arrays are left empty (size 0 along time).
@@ -118,17 +126,18 @@ def rollout(
     tti = np.full(B, steps, dtype=np.int64)
     unsafe = np.full(B, steps + 1, dtype=np.int64) if safety else None
     P = ctrl.P()
+    euler = type(dyn).step is ControlAffine.step  # a dynamics of its own steps itself
     alive = np.arange(B)
     if record:
         X[0] = x
     for k in range(steps):
         if alive.size == 0:
             break
-        t = t0 + k * dt
+        t = t0 + (k0 + k) * dt
         xa = x if alive.size == B else x[alive]
         if unsafe is not None:
             _mark_unsafe(unsafe, alive, truth(alive) if truth else scenario, t, xa, k)
-        G, h = ctrl.constraints(t, xa, theta if alive.size == B else theta[alive])
+        G, h, f, g = ctrl.step_data(t, xa, theta if alive.size == B else theta[alive])
         z, lam, status, act = solve_arrays(P, ctrl.q(t, xa), G, h, backend=backend)
         ST[k, alive] = status
         ok = status == QPStatus.OPTIMAL
@@ -148,7 +157,10 @@ def rollout(
         u = zs[:, : dyn.n_u]
         if scenario.reward is not None:
             R[k, live] = scenario.reward(t, xs, u)
-        if truth is None:
+        if truth is None and euler:  # ControlAffine.step with the f and g of the QP's rows
+            fs, gs = (f, g) if all_ok else (f[ok], g[ok])
+            x_next = xs + dt * (fs + (gs * u[..., None, :]).sum(-1))
+        elif truth is None:
             x_next = dyn.step(t, xs, u, dt)
         else:
             x_next = truth(live).dynamics.step(t, xs, u, dt)
@@ -164,9 +176,51 @@ def rollout(
         alive = live
     if unsafe is not None and alive.size:  # the final state of the cells that never failed
         xa = x if alive.size == B else x[alive]
-        _mark_unsafe(unsafe, alive, truth(alive) if truth else scenario, t0 + steps * dt, xa, steps)
-    tgrid = t0 + dt * np.arange(steps + 1)
+        t_end = t0 + (k0 + steps) * dt
+        _mark_unsafe(unsafe, alive, truth(alive) if truth else scenario, t_end, xa, steps)
+    tgrid = t0 + dt * np.arange(k0, k0 + steps + 1)
     return Rollout(tgrid, X, Z, LAM, ACT, E, C1, GG, R, ST, tti, theta, steps, unsafe)
+
+
+def shift_lookahead(
+    scenario: Scenario, roll: Rollout, b: int, k0: int, *, backend: str = "fast"
+) -> Rollout | None:
+    """Cell ``b`` of a look-ahead of H steps from control step ``k0`` (x_k0), as the look-ahead
+    of the same θ from step k0 + 1: its steps 1 … H − 1, and one new step at the end. This is
+    the next control step's look-ahead exactly when u_k0 was the cell's own first input (the
+    states x_{k0+1} agree), at the cost of one step instead of H.
+
+    A cell infeasible at look-ahead step T < H stays infeasible at T − 1 (the same state at
+    the same time) and needs no new step; None when T = 0 (nothing to shift).
+    """
+    T, H = int(roll.time_to_infeasibility[b]), roll.steps
+    if T == 0:
+        return None
+    cell = roll.select(b)
+
+    def shifted(a: np.ndarray, fill: Any) -> np.ndarray:
+        out = np.empty_like(a)
+        out[:-1] = a[1:]
+        out[-1] = fill
+        return out
+
+    x = shifted(cell.x, np.nan)
+    arrays = {n: shifted(getattr(cell, n), np.nan) for n in ("z", "lam", "margins", "C1", "G",
+                                                             "rewards")}  # fmt: skip
+    active = shifted(cell.active, False)
+    status = shifted(cell.status, QPStatus.NOT_RUN)
+    tti = np.array([T - 1])
+    t = np.append(cell.t[1:], cell.t[0] + 0.0)  # the last time is set below
+    t[-1] = scenario.t0 + (k0 + 1 + H) * scenario.dt
+    if T == H:  # feasible throughout: one new step from the last state
+        one = rollout(scenario, cell.theta, 1, x0=cell.x[H], k0=k0 + H, backend=backend)
+        x[-1] = one.x[1]
+        for n in arrays:
+            arrays[n][-1] = getattr(one, n)[0]
+        active[-1], status[-1] = one.active[0], one.status[0]
+        tti = np.array([H - 1 + int(one.time_to_infeasibility[0])])
+    return Rollout(t, x, arrays["z"], arrays["lam"], active, arrays["margins"], arrays["C1"],
+                   arrays["G"], arrays["rewards"], status, tti, cell.theta.copy(), H)  # fmt: skip
 
 
 def _mark_unsafe(

@@ -100,12 +100,13 @@ def evaluate_many(
     steps: int,
     *,
     x0: np.ndarray | None = None,
-    t0: float | None = None,
+    k0: int = 0,
     backend: str = "fast",
 ) -> list[Assessment]:
-    """Roll out a batch of θ (K, n_θ) in one batched rollout and assess each."""
+    """Roll out a batch of θ (K, n_θ) in one batched rollout (from x0 at step k0) and assess
+    each."""
     thetas = np.atleast_2d(thetas)
-    roll = rollout(scenario, thetas, steps, x0=x0, t0=t0, backend=backend)
+    roll = rollout(scenario, thetas, steps, x0=x0, k0=k0, backend=backend)
     return assess_rollout(scenario, roll, steps)
 
 

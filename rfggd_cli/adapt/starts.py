@@ -29,7 +29,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.stats import qmc
 
 RATE_FLOOR = 1e-4  # lowest rate drawn, as a fraction of the rate's upper bound
 
@@ -41,6 +40,8 @@ def sobol_starts(bounds: np.ndarray, rates: Sequence[bool], n: int, seed: int) -
     dim = bounds.shape[0]
     if n <= 0:
         return np.zeros((0, dim))
+    from scipy.stats import qmc  # scipy.stats takes ~0.5 s to import: only where starts are drawn
+
     sampler = qmc.Sobol(d=dim, scramble=True, seed=np.random.default_rng(seed))
     m = int(np.ceil(np.log2(max(n, 2))))
     unit = sampler.random_base2(m)[:n]

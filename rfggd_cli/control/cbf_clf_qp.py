@@ -151,6 +151,12 @@ class CBFCLFQP:
 
     def constraints(self, t: Any, x: Any, theta: Any) -> tuple[Any, Any]:
         """G (B, p, n_z) and h_G (B, p) at (t, x) with parameters θ (B, n_θ)."""
+        G, h, _, _ = self.step_data(t, x, theta)
+        return G, h
+
+    def step_data(self, t: Any, x: Any, theta: Any) -> tuple[Any, Any, Any, Any]:
+        """(G, h_G, f, g) at (t, x): the constraints and the drift f (B, n_x) and input matrix
+        g (B, n_x, n_u) they were built from (a rollout steps with the same f and g)."""
         xp = namespace(x)
         f = self.dynamics.f(t, x)
         g = self.dynamics.g(t, x)
@@ -178,14 +184,14 @@ class CBFCLFQP:
             zero = 0.0 * dts[..., :1, None]
             G_u = xp.concat([G_u, xp.const(slack, x) + zero], -1)
         if not self.bounds:
-            return G_u, h_G
+            return G_u, h_G, f, g
         rows = np.zeros((len(self.bounds), self.n_z))
         for r, b in enumerate(self.bounds):
             rows[r, b.index] = 1.0 if b.side == "max" else -1.0
         zero = 0.0 * dts[..., :1, None]
         G_b = xp.const(rows, x) + zero
         h_b = xp.stack([b.rhs(t, x) for b in self.bounds], -1)
-        return xp.concat([G_u, G_b], -2), xp.concat([h_G, h_b], -1)
+        return xp.concat([G_u, G_b], -2), xp.concat([h_G, h_b], -1), f, g
 
     def qp_data(self, t: Any, x: Any, theta: Any) -> tuple[np.ndarray, Any, Any, Any]:
         """(P, q, G, h_G): P constant (n_z, n_z); q (B, n_z); G (B, p, n_z); h_G (B, p)."""

@@ -46,7 +46,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from rfggd_cli.qp import _certify, _kernels
-from rfggd_cli.qp.reference import solve_one_clarabel
 from rfggd_cli.qp.status import BACKEND_NAMES, QPDetail, QPStatus, labels
 
 BACKENDS = ("fast", "clarabel")
@@ -205,6 +204,8 @@ def _settle_with_clarabel(sol: ArraySolution, k: int, P, q, G, h, A, b) -> None:
         sol.codes[k], sol.detail_codes[k], sol.backend_codes[k] = st, det, NONE
         _nan_row(sol, k)
         return
+    from rfggd_cli.qp.reference import solve_one_clarabel  # Clarabel and scipy: when used
+
     r = solve_one_clarabel(P, q, G, h, A, b)
     _nan_row(sol, k)
     if r.status == QPStatus.OPTIMAL:

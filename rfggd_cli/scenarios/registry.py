@@ -54,16 +54,24 @@ def unregister_scenario(name: str) -> None:
 
 
 @cache
+def _module_names() -> tuple[str, ...]:
+    """Names of the modules of the scenarios package (none imported)."""
+    package = importlib.import_module(_PACKAGE)
+    return tuple(
+        info.name
+        for info in pkgutil.iter_modules(package.__path__)
+        if not info.name.startswith("_") and not info.ispkg
+    )
+
+
+@cache
 def builtin_names() -> tuple[str, ...]:
     """Names of the built-in scenario modules (those defining ``SCENARIO``), sorted."""
-    package = importlib.import_module(_PACKAGE)
     names = []
-    for info in pkgutil.iter_modules(package.__path__):
-        if info.name.startswith("_") or info.ispkg:
-            continue
-        module = importlib.import_module(f"{_PACKAGE}.{info.name}")
+    for name in _module_names():
+        module = importlib.import_module(f"{_PACKAGE}.{name}")
         if isinstance(getattr(module, "SCENARIO", None), ScenarioSpec):
-            names.append(info.name)
+            names.append(name)
     return tuple(sorted(names))
 
 
@@ -115,9 +123,10 @@ def find_scenario(name: str) -> ScenarioSpec | None:
                 f"scenario: {name!r} is not a reference of the form package.module:NAME"
             )
         return _load_reference(name)
-    if name in builtin_names():
-        module = importlib.import_module(f"{_PACKAGE}.{name}")
-        return module.SCENARIO
+    if name in _module_names():  # import only the module of that name, not every scenario's
+        spec = getattr(importlib.import_module(f"{_PACKAGE}.{name}"), "SCENARIO", None)
+        if isinstance(spec, ScenarioSpec):
+            return spec
     entry = _entry_points().get(name)
     if entry is None:
         return None

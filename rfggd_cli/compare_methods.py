@@ -12,10 +12,11 @@ deterministic ones (``constant``, ``grid``, RFGGD without starts). With ``worker
 where they ran.
 
 Artifacts: ``compare.csv`` (one row per method and seed: rollouts, sensitivity passes, budget
-used, wall seconds, time to infeasibility, feasible, reward sum, objective, the final θ, why it
-stopped), ``best_so_far.csv`` (method, seed, budget used, best objective so far: one row per
-evaluated candidate), ``best_so_far.png`` (median and inter-quartile band per method over the
-budget, log-x), ``compare.md`` (the table printed, one row per method) and ``metrics.json``.
+used, budget used when its best was first found, wall seconds, time to infeasibility, feasible,
+reward sum, objective, the final θ, why it stopped), ``best_so_far.csv`` (method, seed, budget
+used, best objective so far: one row per evaluated candidate), ``best_so_far.png`` (median and
+inter-quartile band per method over the budget, log-x), ``compare.md`` (the table printed, one
+row per method) and ``metrics.json``.
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ from rfggd_cli.progress import progress_bar
 from rfggd_cli.scenarios import build_scenario
 
 COLUMNS = [
-    "method", "seed", "rollouts", "sensitivity_passes", "budget_used", "wall_seconds",
-    "time_to_infeasibility", "feasible", "reward_sum", "objective", "stop_reason",
+    "method", "seed", "rollouts", "sensitivity_passes", "budget_used", "budget_to_best",
+    "wall_seconds", "time_to_infeasibility", "feasible", "reward_sum", "objective", "stop_reason",
 ]  # fmt: skip
 TRACE_COLUMNS = ["method", "seed", "budget_used", "best_objective"]
 
@@ -91,6 +92,8 @@ def run_one(
     for used, value in problem.trace:
         top = max(top, value)
         trace.append([method, seed, used, top])
+    final = objective(best, config.steps)
+    to_best = next((used for _, _, used, value in trace if value >= final), problem.used)
     theta = {f"theta_{n}": float(v) for n, v in zip(scenario.param_names, best.theta, strict=True)}
     return {
         "row": {
@@ -99,11 +102,12 @@ def run_one(
             "rollouts": problem.rollouts,
             "sensitivity_passes": problem.passes,
             "budget_used": problem.used,
+            "budget_to_best": to_best,
             "wall_seconds": run.wall_seconds,
             "time_to_infeasibility": best.T,
             "feasible": best.T >= config.steps,
             "reward_sum": best.reward if scenario.reward is not None else None,
-            "objective": objective(best, config.steps),
+            "objective": final,
             "stop_reason": run.method.stop_reason,
             **theta,
         },
@@ -197,14 +201,15 @@ def _is_seeded(method: str, config: ExperimentConfig) -> bool:
 
 def markdown_table(rows: Sequence[dict[str, Any]], steps: int, budget: int, cost: float) -> str:
     """One row per method: seeds, feasible seeds, median [IQR] time to infeasibility, median
-    reward, median budget used and wall seconds."""
+    reward, median budget used (in all, and when the method's best was first found) and wall
+    seconds."""
     lines = [
         f"Budget {budget} rollouts; a sensitivity pass is charged {cost:.2f} rollouts "
         f"(its measured wall time); horizon {steps} steps.",
         "",
         "| method | seeds | feasible | time to infeasibility, median [IQR] | reward sum, median "
-        "| budget used, median | wall s, median |",
-        "|---|---|---|---|---|---|---|",
+        "| budget used, median | budget to its best, median | wall s, median |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     by: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
@@ -215,11 +220,12 @@ def markdown_table(rows: Sequence[dict[str, Any]], steps: int, budget: int, cost
         rewards = [g["reward_sum"] for g in group if g["reward_sum"] is not None]
         reward = f"{np.median(rewards):.4g}" if rewards else "–"
         used = np.median([g["budget_used"] for g in group])
+        to_best = np.median([g["budget_to_best"] for g in group])
         wall = np.median([g["wall_seconds"] for g in group])
         feasible = sum(bool(g["feasible"]) for g in group)
         lines.append(
             f"| {method} | {len(group)} | {feasible} of {len(group)} | {med:g} [{q1:g}, {q3:g}] "
-            f"| {reward} | {used:.0f} | {wall:.2f} |"
+            f"| {reward} | {used:.0f} | {to_best:.0f} | {wall:.2f} |"
         )
     return "\n".join(lines)
 

@@ -233,18 +233,19 @@ def better(new: Assessment, old: Assessment, steps: int) -> bool:
 def objective(a: Assessment, steps: int, reward_scale: float = 1.0) -> float:
     """The acceptance order as one number to maximise (for black-box optimisers):
 
-        T + 1/(2 (1 + I))                      when infeasible at step T < steps,
-        steps + 1 + 1/(1 + exp(−R / scale))    when feasible throughout,
+        T + 1/(2 (1 + I))                        when infeasible at step T < steps,
+        steps + 1 + ½ + arctan(R / scale)/π      when feasible throughout,
 
     so a longer horizon always wins, then a smaller infeasibility, then a larger reward (the
-    logistic keeps R's order inside (steps + 1, steps + 2)). ``reward_scale`` (> 0) sets how
-    quickly the logistic saturates; an order-preserving choice, it changes no comparison.
+    arctan keeps R's order inside (steps + 1, steps + 2)). Its tails are algebraic, not
+    exponential: rewards of hundreds (the leader-follower's sums are about 350) stay apart by
+    about ΔR/(πR²), far above float rounding, where a logistic would round them all to 1 and
+    leave a black-box optimiser a flat objective. ``reward_scale`` (> 0) is where the arctan
+    bends; an order-preserving choice, it changes no comparison.
     """
     if a.T < steps:
         return a.T + 0.5 / (1.0 + a.infeasibility) if math.isfinite(a.infeasibility) else a.T
-    z = -a.reward / reward_scale
-    squashed = 1.0 / (1.0 + math.exp(z)) if z < 700 else 0.0
-    return steps + 1.0 + squashed
+    return steps + 1.5 + math.atan(a.reward / reward_scale) / math.pi
 
 
 __all__ = [

@@ -3,6 +3,8 @@ seed, a method added in one file, failing candidates recorded, the compare comma
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -98,3 +100,18 @@ def test_a_candidate_that_raises_is_a_recorded_failure_not_a_crash():
         failed = [h for h in result.method.history if h.infeasibility == float("inf")]
         assert failed and all(h.time_to_infeasibility == 0 for h in failed)
         assert result.result.T > 0 and result.result.theta[0] <= 50
+
+
+def test_the_scalarised_objective_keeps_large_rewards_apart():
+    """Leader-follower reward sums are about 350: the scalarisation must still order them
+    (a logistic rounds every sum above ~37 to the same number)."""
+    from types import SimpleNamespace
+
+    def feasible(reward):
+        return SimpleNamespace(T=1000, infeasibility=0.0, reward=reward)
+
+    values = [objective(feasible(r), 1000) for r in (-1e4, -351.0, -350.0, 0.0, 347.7, 347.8, 1e4)]
+    assert all(a < b for a, b in itertools.pairwise(values))
+    assert all(1001 < v < 1002 for v in values)
+    worst_case2 = objective(SimpleNamespace(T=999, infeasibility=0.0, reward=1e9), 1000)
+    assert worst_case2 < values[0]

@@ -1,0 +1,83 @@
+scenario: system
+dt: 0.02
+steps: 1000
+seed: 0
+system:
+  name: ACC
+  states:
+  - v
+  - z
+  inputs:
+  - u
+  constants:
+    M: 1650.0
+    f0: 0.1
+    f1: 5.0
+    f2: 0.25
+    g: 9.81
+    v0: 13.89
+    vd: 24.0
+    tau: 1.8
+  x0:
+  - 20.0
+  - 100.0
+  f:
+  - -(f0 + f1*v + f2*v**2)/M
+  - v0 - v
+  g:
+  - - 1/M
+  - - '0'
+  barriers:
+  - name: headway
+    h: z - tau*v
+    rate: alpha
+    class_k: linear
+  clfs:
+  - name: speed
+    V: (v - vd)**2
+    rate: k
+    slack_weight: 1.0
+  cost: (u/M)**2
+  reward: -(v - vd)**2/vd**2
+controller:
+  params:
+    alpha: 5.0
+    k: 5.0
+  input_bounds:
+    u:
+    - -0.3*M*g
+    - 0.3*M*g
+  backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
+adaptation:
+  method: rfggd
+  mode: offline
+  variant: verified
+  iterations: 20
+  horizon: 0
+  starts: 16
+  refine: 3
+  max_updates_per_step: 1
+  trust_radius: 5.0
+  trust_radius_min: 0.001
+  trust_radius_max: 100.0
+  grow: 2.0
+  shrink: 0.5
+  learning_rate: 0.01
+  paper_box: 100.0
+sweep:
+  axes:
+    alpha:
+      start: 0.1
+      stop: 10.0
+      num: 40
+      scale: log
+    k:
+      start: 0.1
+      stop: 10.0
+      num: 40
+      scale: log
+  chunk_size: 2500
+  max_cells: 1000000

@@ -1,0 +1,46 @@
+scenario: car
+dt: 0.01
+steps: 150
+seed: 0
+car:
+  x0: 0.5
+  c: 0.3
+controller:
+  params:
+    a: 3.0
+    b: 1.0
+  input_bounds: {}
+  backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
+adaptation:
+  method: rfggd
+  mode: offline
+  variant: verified
+  iterations: 20
+  horizon: 0
+  starts: 0
+  refine: 3
+  max_updates_per_step: 1
+  trust_radius: 5.0
+  trust_radius_min: 0.001
+  trust_radius_max: 100.0
+  grow: 2.0
+  shrink: 0.5
+  learning_rate: 0.01
+  paper_box: 100.0
+sweep:
+  axes:
+    a:
+      start: 0.1
+      stop: 5.0
+      num: 50
+      scale: linear
+    b:
+      start: 0.1
+      stop: 5.0
+      num: 50
+      scale: linear
+  chunk_size: 2500
+  max_cells: 1000000

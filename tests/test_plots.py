@@ -1,4 +1,5 @@
-"""Figures drawn from synthetic artifacts: files written, valid images, the data drawn.
+"""Figures drawn from synthetic artifacts: files written, valid images, the data drawn
+(:func:`rfggd_cli.plots.drawn`), and that record itself.
 
 The car heatmap comes from the car's closed-form recursion (DESIGN.md §5): the LP
 max u s.t. 1 − a h₁ ≤ u ≤ c + b h₂ is feasible iff a h₁ + b h₂ ≥ 1 − c, and its solution is
@@ -7,6 +8,7 @@ u = c + b h₂.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,7 +21,8 @@ from PIL import Image
 from rfggd_cli import plots
 from rfggd_cli.artifacts import write_csv_atomic, write_json_atomic
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.plots import car, heatmap, iterates, leader_follower
+from rfggd_cli.plots import car, drawn, heatmap, iterates, leader_follower, style
+from tests import figures as fig
 
 C, X0, DT, STEPS = 0.3, 0.5, 0.01, 150
 CAR_INFO = {"c": C, "x0": X0, "gap_closes_at": 1 / (1 - C)}
@@ -194,6 +197,58 @@ def test_plot_heatmap_writes_png(heatmap_csv: Path, tmp_path: Path) -> None:
     out = tmp_path / "heatmap.png"
     assert heatmap.plot_heatmap(heatmap_csv, out, title="car", max_steps=STEPS) == out
     assert_png(out)
+    d = drawn(out)
+    fig.assert_image_size(out, d)
+    (ax,) = fig.plot_axes(d)
+    assert (ax["title"], ax["xlabel"], ax["ylabel"]) == ("car", "a (1/s)", "b (1/s)")
+    fig.check_mesh(ax, heatmap_csv, ["a", "b"], vmax=STEPS)
+    (mesh,) = fig.of_type(ax, "QuadMesh")
+    a_values, b_values = np.linspace(0.5, 6.0, 12), np.linspace(0.5, 5.0, 9)
+    for i, a in enumerate(a_values):  # the closed form, not the CSV: cell (b_j, a_i)
+        for j, b in enumerate(b_values):
+            assert mesh["array"].reshape(9, 12)[j, i] == car_tti(a, b)
+    (bar,) = fig.colorbars(d)
+    assert bar["ylabel"] == "steps until infeasible"
+
+
+def test_drawn_describes_the_file_on_disk(heatmap_csv: Path, tmp_path: Path) -> None:
+    """Replaced by a redraw, kept by a failed one (which wrote nothing), refused once the file
+    was removed or replaced by something else."""
+    out = tmp_path / "h.png"
+    with pytest.raises(KeyError, match="no figure drawn"):
+        drawn(out)
+    heatmap.plot_heatmap(heatmap_csv, out, max_steps=STEPS)
+    first = drawn(out)
+    first["axes"].clear()  # a copy: the record is not changed through it
+    assert drawn(out)["axes"][0]["title"] == "time to infeasibility"
+    heatmap.plot_heatmap(heatmap_csv, out, title="again", max_steps=STEPS)
+    assert drawn(out)["axes"][0]["title"] == "again"
+    before = out.read_bytes()
+    bad = tmp_path / "bad.csv"
+    write_csv_atomic(bad, ["a", "b"], [[1.0, 2.0]])
+    with pytest.raises(ConfigError):
+        heatmap.plot_heatmap(bad, out)
+    assert out.read_bytes() == before  # the failed redraw did not replace the file ...
+    assert drawn(out)["axes"][0]["title"] == "again"  # ... which is still what it describes
+    out.write_bytes(before + b"\0")  # replaced by something rfggd did not draw
+    with pytest.raises(KeyError, match="removed or replaced"):
+        drawn(out)
+    heatmap.plot_heatmap(heatmap_csv, out, max_steps=STEPS)
+    out.unlink()
+    with pytest.raises(KeyError, match="removed or replaced"):
+        drawn(out)
+
+
+def test_drawn_keeps_at_most_max_drawn_figures(
+    heatmap_csv: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(style, "MAX_DRAWN", 2)
+    outs = [tmp_path / f"h{i}.png" for i in range(3)]
+    for out in outs:
+        heatmap.plot_heatmap(heatmap_csv, out, max_steps=STEPS)
+    with pytest.raises(KeyError):
+        drawn(outs[0])  # the oldest record went first
+    assert all(drawn(out)["kind"] == "png" for out in outs[1:])
 
 
 def test_plot_heatmap_one_and_three_axes(tmp_path: Path) -> None:
@@ -212,6 +267,18 @@ def test_plot_heatmap_one_and_three_axes(tmp_path: Path) -> None:
     assert_png(heatmap.plot_heatmap(three, tmp_path / "three.png"))
     names, _, values = heatmap.heatmap_grid(three)
     assert names == ["a", "b", "car.x0"] and values.shape == (3, 2, 2)
+    (line_ax,) = fig.plot_axes(drawn(tmp_path / "one.png"))
+    x0s = np.linspace(0.1, 0.9, 9)
+    line = fig.labelled(line_ax, "time to infeasibility")
+    fig.assert_xy(line, x0s, [car_tti(3.0, 1.0, x0) for x0 in x0s])
+    fig.assert_xy(fig.labelled(line_ax, "horizon"), [0, 1], [STEPS, STEPS])
+    assert (line_ax["xlabel"], line_ax["ylabel"]) == ("car.x0 (m)", "steps until infeasible")
+    (plane_ax,) = fig.plot_axes(drawn(tmp_path / "three.png"))
+    assert plane_ax["title"] == "time to infeasibility (at car.x0 = 0.1)"
+    fig.check_mesh(plane_ax, three, ["a", "b"], vmax=None, fixed={"car.x0": 0.1})
+    (mesh,) = fig.of_type(plane_ax, "QuadMesh")
+    expected = [[car_tti(a, b, 0.1) for a in (1.0, 2.0, 3.0)] for b in (1.0, 2.0)]
+    np.testing.assert_array_equal(mesh["array"].reshape(2, 3), expected)
 
 
 def test_heatmap_with_nan_and_categorical_axis(tmp_path: Path) -> None:
@@ -222,6 +289,14 @@ def test_heatmap_with_nan_and_categorical_axis(tmp_path: Path) -> None:
     ]  # fmt: skip
     write_csv_atomic(path, ["a", "solver.mode", "time_to_infeasibility", "feasible"], rows)
     assert_png(heatmap.plot_heatmap(path, tmp_path / "h.png"))
+    (ax,) = fig.plot_axes(drawn(tmp_path / "h.png"))
+    assert ax["yticks"]["labels"] == ["fast", "slow"]  # categories in order of appearance
+    np.testing.assert_array_equal(ax["yticks"]["values"], [0.0, 1.0])
+    (mesh,) = fig.of_type(ax, "QuadMesh")
+    np.testing.assert_array_equal(
+        mesh["array"].reshape(2, 3), [[10.0, np.nan, 30.0], [10.0, np.nan, 30.0]]
+    )  # the NaN cells stay NaN (drawn grey), never 0
+    assert mesh["clim"] == (0.0, 30.0)
 
 
 def test_heatmap_without_the_tti_column_is_a_config_error(tmp_path: Path) -> None:
@@ -241,6 +316,13 @@ def test_plot_car_trajectories(tmp_path: Path) -> None:
     pairs = [("a = 3, b = 1", slow), ("a = b = 100", fast)]
     assert car.plot_car_trajectories(pairs, out, c=C) == out
     assert_png(out)
+    (ax,) = fig.plot_axes(drawn(out))
+    for label, (a, b) in (("a = 3, b = 1", (3.0, 1.0)), ("a = b = 100", (100.0, 100.0))):
+        rows = car_rollout(a, b)  # 91 and 142 feasible steps, then the failing one
+        line = fig.labelled(ax, label)
+        fig.assert_xy(line, [r[1] for r in rows], [r[2] for r in rows])
+    notes = [t["text"] for t in ax["texts"]]
+    assert notes == ["infeasible at step 91", "infeasible at step 142"]
 
 
 def test_car_trajectory_with_nan_rows_does_not_crash(tmp_path: Path) -> None:
@@ -250,6 +332,12 @@ def test_car_trajectory_with_nan_rows_does_not_crash(tmp_path: Path) -> None:
     path = tmp_path / "nan.csv"
     write_csv_atomic(path, CAR_COLUMNS, rows)
     assert_png(car.plot_car_trajectories([("θ", path)], tmp_path / "nan.png", c=C))
+    (ax,) = fig.plot_axes(drawn(tmp_path / "nan.png"))
+    line = fig.labelled(ax, "θ")
+    assert np.isnan(line["y"][10]) and np.isnan(line["y"][-1])  # drawn as gaps, not zeros
+    (cross,) = [ln for ln in fig.unlabelled(ax) if ln["marker"] == "x"]
+    fig.assert_xy(cross, [rows[-2][1]], [rows[-2][2]])  # the last finite state
+    assert [t["text"] for t in ax["texts"]] == ["infeasible at step 91"]
 
 
 def test_plot_iterates_and_tti(tmp_path: Path, heatmap_csv: Path) -> None:
@@ -264,6 +352,25 @@ def test_plot_iterates_and_tti(tmp_path: Path, heatmap_csv: Path) -> None:
     )
     for path in (with_map, bare, tti):
         assert_png(path)
+    accepted = [(3.0, 1.0), (3.4, 1.8), (3.9, 2.9), (4.2, 4.1)]
+    for path, background in ((with_map, True), (bare, False)):
+        ax = fig.plot_axes(drawn(path))[0]
+        xy = np.array(accepted)
+        fig.assert_xy(fig.labelled(ax, "accepted iterate"), xy[:, 0], xy[:, 1])
+        fig.assert_xy(fig.labelled(ax, "start θ₀"), [3.0], [1.0])
+        fig.assert_xy(fig.labelled(ax, "end"), [4.2], [4.1])
+        fig.assert_xy(fig.labelled(ax, "rejected candidate"), [4.9, np.nan], [3.9, np.nan])
+        arrows = [(t["xytext"], t["xy"]) for t in ax["texts"] if t["arrow"]]
+        assert arrows == list(itertools.pairwise(accepted))
+        assert bool(fig.of_type(ax, "QuadMesh")) == background
+    fig.check_mesh(fig.plot_axes(drawn(with_map))[0], heatmap_csv, ["a", "b"], vmax=None)
+    (ax,) = fig.plot_axes(drawn(tti))
+    line = fig.labelled(ax, "accepted iterate")
+    fig.assert_xy(line, [0, 1, 2, 3], [car_tti(a, b) for a, b in accepted])
+    assert line["drawstyle"] == "steps-post"
+    fig.assert_xy(fig.labelled(ax, "rejected candidate"), [2, 2], [20, np.nan])
+    fig.assert_xy(fig.labelled(ax, "physical limit"), [0, 1], [142, 142])
+    assert ax["ylim"] == (0.0, 1.08 * 142)
 
 
 def test_accepted_rows_form_the_path(tmp_path: Path) -> None:
@@ -302,6 +409,17 @@ def test_leader_follower_panels_and_gif(tmp_path: Path) -> None:
     with Image.open(gif) as image:
         assert image.format == "GIF" and image.n_frames > 1
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+    geometry = {"info": {**LF_INFO, "s_min": 0.0}}  # the plot functions' default s_min
+    fig.check_lf_panels(out, pairs, geometry)
+    d = fig.check_follow_gif(gif, pairs, geometry, frames=6, pixels=6)
+    assert d["fps"] == 15
+    assert [f["suptitle"] for f in d["frames"]] == [
+        f"t = {t:.2f} s" for t in np.linspace(0.0, 1.99, 6)
+    ]
+    for frame in d["frames"]:  # the follower trails the leader by 1 m and 2 m along x
+        for ax, lag in zip(frame["axes"], (1.0, 2.0), strict=True):
+            _, _, follower, leader, _ = ax["lines"]
+            assert leader["x"][0] - follower["x"][0] == pytest.approx(lag, abs=1e-12)
 
 
 def test_leader_follower_without_finite_states_is_a_config_error(tmp_path: Path) -> None:

@@ -5,11 +5,21 @@ Every figure is read back from the CSV/JSON artifacts of a run, sweep or compare
 class-K rates in 1/s (the paper normalised them by Δt; we do not). matplotlib runs on the Agg
 backend; figures are rendered to memory and written atomically, and every figure is closed,
 also on errors. NaN cells (e.g. the inputs of the infeasible last step) are skipped, never fatal.
+
+What a figure drew is kept as plain data: every PNG written through :func:`png_figure` and every
+GIF written through :func:`save_gif` is described by :func:`describe_figure` right after it is
+rendered (a GIF once per frame), and :func:`drawn` returns that description by output path, so
+tests compare the drawn lines, markers, meshes, wedges, labels and units with the artifacts they
+came from. The record is per process and describes the file this process last wrote to the
+path: it is replaced when the path is drawn again, a failed redraw (which writes nothing)
+leaves it, and a file removed or changed since is reported, never described by a stale
+record. At most ``MAX_DRAWN`` figures are kept (the oldest is dropped first).
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import json
 import math
@@ -24,7 +34,14 @@ import matplotlib
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.axes import Axes
+from matplotlib.collections import Collection, LineCollection, QuadMesh
+from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Wedge
+from matplotlib.text import Annotation, Text
+from matplotlib.ticker import FixedLocator
 
 from rfggd_cli.artifacts import read_csv, record_artifact, write_bytes_atomic
 from rfggd_cli.errors import ConfigError
@@ -49,6 +66,7 @@ RC = {
     "legend.framealpha": 0.85,
 }
 LINE_STYLES = ("-", "--", ":")
+MAX_DRAWN = 256  # figures whose drawn data is kept per process (see drawn())
 
 # --------------------------------------------------------------------------------------------
 # Reading artifacts
@@ -142,12 +160,16 @@ def save_png(fig: Figure, out: Path) -> None:
 def png_figure(
     out: Path, *, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = FIGSIZE
 ) -> Iterator[tuple[Figure, Any]]:
-    """A new figure (and its axes) that is written to ``out`` on a clean exit; always closed."""
+    """A new figure (and its axes) that is written to ``out`` on a clean exit; always closed.
+
+    What it drew is recorded for :func:`drawn` once the file is written.
+    """
     with plt.rc_context(RC):
         fig, axes = plt.subplots(nrows, ncols, figsize=figsize, layout="constrained")
         try:
             yield fig, axes
             save_png(fig, out)
+            _record(out, {"kind": "png", "dpi": DPI, **describe_figure(fig)})
         finally:
             plt.close(fig)
 
@@ -190,13 +212,29 @@ def labelled(label: str, detail: str) -> str:
     return f"{label}: {detail}" if detail else label
 
 
+class _RecordingWriter(PillowWriter):
+    """PillowWriter that also describes every frame it grabs (:func:`describe_figure`)."""
+
+    def __init__(self, fps: int) -> None:
+        super().__init__(fps=fps)
+        self.drawn_frames: list[dict[str, Any]] = []
+
+    def grab_frame(self, **savefig_kwargs: Any) -> None:
+        super().grab_frame(**savefig_kwargs)
+        self.drawn_frames.append(describe_figure(self.fig))
+
+
 def save_gif(animation: FuncAnimation, out: Path, fps: int) -> None:
-    """Save through PillowWriter into a temp file next to ``out``, then rename it over ``out``."""
+    """Save through PillowWriter into a temp file next to ``out``, then rename it over ``out``.
+
+    What each frame drew is recorded for :func:`drawn` (``frames``, one description per frame).
+    """
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=".tmp-", suffix=f"-{out.stem}.gif")
     os.close(fd)
+    writer = _RecordingWriter(fps)
     try:
-        animation.save(tmp, writer=PillowWriter(fps=fps), dpi=GIF_DPI)
+        animation.save(tmp, writer=writer, dpi=GIF_DPI)
         os.chmod(tmp, GIF_MODE)
         os.replace(tmp, out)
     except BaseException:
@@ -204,6 +242,7 @@ def save_gif(animation: FuncAnimation, out: Path, fps: int) -> None:
             os.unlink(tmp)
         raise
     record_artifact(out)
+    _record(out, {"kind": "gif", "dpi": GIF_DPI, "fps": fps, "frames": writer.drawn_frames})
 
 
 def horizon_files(run_dir: Path) -> list[tuple[int, Path]]:
@@ -214,3 +253,212 @@ def horizon_files(run_dir: Path) -> list[tuple[int, Path]]:
         if match and path.is_file():
             found.append((int(match.group(1)), path))
     return sorted(found)
+
+
+# --------------------------------------------------------------------------------------------
+# What a figure drew (module docstring)
+# --------------------------------------------------------------------------------------------
+
+_DRAWN: dict[str, tuple[tuple[int, int, int], dict[str, Any]]] = {}
+
+
+def _key(path: Path) -> str:
+    return os.path.abspath(path)
+
+
+def _signature(path: Path) -> tuple[int, int, int]:
+    """What identifies the file's contents as written: inode, size, modification time (ns)."""
+    stat = os.stat(path)
+    return stat.st_ino, stat.st_size, stat.st_mtime_ns
+
+
+def _record(out: Path, description: dict[str, Any]) -> None:
+    """Keep ``description`` as what ``out`` holds (the oldest record goes beyond MAX_DRAWN)."""
+    key = _key(out)
+    _DRAWN.pop(key, None)
+    _DRAWN[key] = (_signature(out), description)
+    while len(_DRAWN) > MAX_DRAWN:
+        _DRAWN.pop(next(iter(_DRAWN)))
+
+
+def drawn(path: Path) -> dict[str, Any]:
+    """What the figure last written to ``path`` by this process drew, as plain data.
+
+    A PNG: ``{"kind": "png", "dpi", "size", "suptitle", "axes"}``; a GIF: ``{"kind": "gif",
+    "dpi", "fps", "frames"}`` with one ``{"size", "suptitle", "axes"}`` per frame, in order.
+    ``size`` is the figure size in inches and ``axes`` holds one :func:`describe_axes` entry per
+    axes of the figure (colour bars included). Raises KeyError when this process has not
+    written ``path``, or the file was removed or replaced since. The record is a copy: changing
+    it changes nothing.
+    """
+    key = _key(path)
+    if key not in _DRAWN:
+        raise KeyError(f"{path}: no figure drawn to this path in this process")
+    signature, description = _DRAWN[key]
+    try:
+        current = _signature(Path(key))
+    except OSError:
+        current = None
+    if current != signature:
+        raise KeyError(f"{path}: removed or replaced since this process drew it")
+    return copy.deepcopy(description)
+
+
+def describe_figure(fig: Figure) -> dict[str, Any]:
+    """The plain data of a rendered figure: size (inches), suptitle and every axes."""
+    return {
+        "size": tuple(float(v) for v in fig.get_size_inches()),
+        "suptitle": fig.get_suptitle() or None,
+        "axes": [describe_axes(ax) for ax in fig.axes],
+    }
+
+
+def describe_axes(ax: Axes) -> dict[str, Any]:
+    """One axes as plain data.
+
+    ``title``, ``xlabel``, ``ylabel``, ``xscale``, ``yscale``, ``xlim``, ``ylim`` (as drawn);
+    ``xticks``/``yticks`` (``{"values", "labels"}`` of fixed ticks, else None); ``position``
+    (x0, y0, width, height as figure fractions, as drawn); ``colorbar`` (whether the axes is a
+    colour bar); ``legend`` (its labels, or None); ``lines`` (:func:`_line`), ``collections``
+    (:func:`_collection`), ``patches`` (:func:`_patch`), ``texts`` (:func:`_text`) and
+    ``images`` (array and extent), each in drawing order. Coordinates are in data units unless
+    an entry's ``coords`` says ``axes`` (axes fractions) or ``blended`` (x in axes fractions,
+    y in data units, e.g. a horizontal reference line).
+    """
+    legend = ax.get_legend()
+    return {
+        "title": ax.get_title(),
+        "xlabel": ax.get_xlabel(),
+        "ylabel": ax.get_ylabel(),
+        "xscale": ax.get_xscale(),
+        "yscale": ax.get_yscale(),
+        "xlim": tuple(float(v) for v in ax.get_xlim()),
+        "ylim": tuple(float(v) for v in ax.get_ylim()),
+        "xticks": _fixed_ticks(ax.xaxis),
+        "yticks": _fixed_ticks(ax.yaxis),
+        "position": tuple(float(v) for v in ax.get_position().bounds),
+        "colorbar": getattr(ax, "_colorbar", None) is not None,
+        "legend": [t.get_text() for t in legend.get_texts()] if legend is not None else None,
+        "lines": [_line(ax, line) for line in ax.lines],
+        "collections": [_collection(ax, c) for c in ax.collections],
+        "patches": [_patch(ax, p) for p in ax.patches],
+        "texts": [_text(ax, t) for t in ax.texts],
+        "images": [_image(im) for im in ax.images],
+    }
+
+
+def _fixed_ticks(axis: Any) -> dict[str, Any] | None:
+    """Ticks set explicitly (``set_xticks(values, labels)``): their positions and the labels
+    drawn at them (the ticks inside the view), else None."""
+    locator = axis.get_major_locator()
+    if not isinstance(locator, FixedLocator):
+        return None
+    labels = [label.get_text() for label in axis.get_majorticklabels()]
+    return {"values": np.array(locator.locs, dtype=float), "labels": labels}
+
+
+def _coords(ax: Axes, artist: Any) -> str:
+    transform = artist.get_transform()
+    if transform == ax.transData:
+        return "data"
+    if transform == ax.transAxes:
+        return "axes"
+    return "blended"
+
+
+def _floats(values: Any) -> np.ndarray:
+    return np.array(np.ma.filled(np.ma.asarray(values, dtype=float), np.nan), dtype=float)
+
+
+def _rgba(colour: Any) -> tuple[float, ...]:
+    return tuple(float(v) for v in to_rgba(colour))
+
+
+def _line(ax: Axes, line: Line2D) -> dict[str, Any]:
+    """A Line2D: label, x and y (float arrays, NaN where a value is missing), colour (RGBA),
+    linestyle, linewidth, drawstyle, marker (as given, e.g. ``"o"`` or ``(3, 0, angle)``),
+    markersize, markerfacecolor (RGBA), alpha and coords."""
+    return {
+        "label": line.get_label(),
+        "x": _floats(line.get_xdata()),
+        "y": _floats(line.get_ydata()),
+        "color": _rgba(line.get_color()),
+        "linestyle": line.get_linestyle(),
+        "linewidth": float(line.get_linewidth()),
+        "drawstyle": line.get_drawstyle(),
+        "marker": line.get_marker(),
+        "markersize": float(line.get_markersize()),
+        "markerfacecolor": _rgba(line.get_markerfacecolor()),
+        "alpha": line.get_alpha(),
+        "coords": _coords(ax, line),
+    }
+
+
+def _collection(ax: Axes, coll: Collection) -> dict[str, Any]:
+    """A collection: ``type`` (class name), label, face colours (RGBA rows), coords, and
+    for a QuadMesh its ``array`` (the colour-mapped values as drawn, NaN where masked),
+    ``coordinates`` (cell corners, shape (rows + 1, columns + 1, 2)), ``clim`` and ``cmap``;
+    for a LineCollection its ``segments``; otherwise the vertices of its ``paths`` (e.g. the
+    polygon of a ``fill_between``)."""
+    out: dict[str, Any] = {
+        "type": type(coll).__name__,
+        "label": coll.get_label(),
+        "facecolors": np.array(coll.get_facecolor(), dtype=float),
+        "coords": _coords(ax, coll),
+    }
+    if isinstance(coll, QuadMesh):
+        out["array"] = _floats(coll.get_array())
+        out["coordinates"] = np.array(coll.get_coordinates(), dtype=float)
+        out["clim"] = tuple(float(v) for v in coll.get_clim())
+        out["cmap"] = coll.get_cmap().name
+    elif isinstance(coll, LineCollection):
+        out["segments"] = [np.array(seg, dtype=float) for seg in coll.get_segments()]
+    else:
+        out["paths"] = [np.array(path.vertices, dtype=float) for path in coll.get_paths()]
+    return out
+
+
+def _patch(ax: Axes, patch: Patch) -> dict[str, Any]:
+    """A patch: ``type``, face colour (RGBA; its alpha is the patch's), and for a Wedge its
+    ``center``, radius ``r``, ``theta1``/``theta2`` (degrees) and ``width`` (r minus the inner
+    radius, None for a full sector); for any other patch the ``vertices`` of its outline."""
+    out: dict[str, Any] = {
+        "type": type(patch).__name__,
+        "facecolor": tuple(float(v) for v in patch.get_facecolor()),
+        "coords": _coords(ax, patch),
+    }
+    if isinstance(patch, Wedge):
+        out |= {
+            "center": tuple(float(v) for v in patch.center),
+            "r": float(patch.r),
+            "theta1": float(patch.theta1),
+            "theta2": float(patch.theta2),
+            "width": None if patch.width is None else float(patch.width),
+        }
+    else:
+        outline = patch.get_patch_transform().transform(patch.get_path().vertices)
+        out["vertices"] = np.array(outline, dtype=float)
+    return out
+
+
+def _text(ax: Axes, text: Text) -> dict[str, Any]:
+    """A text: its string and position; for an annotation also ``xy`` (the annotated point,
+    data units), ``xytext`` and ``textcoords`` (where the text is) and whether it has an
+    arrow (an arrow from ``xytext`` to ``xy`` in data units when ``textcoords`` is ``data``)."""
+    out: dict[str, Any] = {
+        "text": text.get_text(),
+        "position": tuple(float(v) for v in text.get_position()),
+        "coords": _coords(ax, text),
+    }
+    if isinstance(text, Annotation):
+        out |= {
+            "xy": tuple(float(v) for v in text.xy),
+            "xytext": tuple(float(v) for v in text.xyann),
+            "textcoords": text.anncoords,
+            "arrow": text.arrow_patch is not None,
+        }
+    return out
+
+
+def _image(image: AxesImage) -> dict[str, Any]:
+    return {"array": _floats(image.get_array()), "extent": tuple(image.get_extent())}

@@ -27,14 +27,20 @@ def per_iteration_tti(res):
     return out
 
 
-@pytest.mark.parametrize(("x0", "theta"), [(0.5, (3.0, 1.0)), (0.1, (0.2, 4.5))])
-def test_car_reaches_the_physical_limit_within_10_iterations(x0, theta):
+@pytest.mark.parametrize(
+    ("x0", "theta", "expected"),
+    [
+        (0.5, (3.0, 1.0), [91, 131, 138, 141, 142, 142, 142]),
+        (0.1, (0.2, 4.5), [43, 102, 130, 138, 141, 142, 142, 142]),
+    ],
+)
+def test_car_reaches_the_physical_limit_in_4_and_5_iterations(x0, theta, expected):
     sc = car_scenario(x0=x0)
     res = RFGGD(sc, 150, AdaptSettings(iterations=20)).run(np.array(theta))
     tti = per_iteration_tti(res)
-    assert tti[0] == (91 if x0 == 0.5 else 43)
+    assert tti == expected  # the README's reproduction table (tests/test_reproduction.py)
     assert res.final_time_to_infeasibility == 142
-    assert min(i for i, v in enumerate(tti) if v == 142) <= 10
+    assert tti.index(142) == (4 if x0 == 0.5 else 5)
     assert all(b >= a for a, b in itertools.pairwise(tti))  # never decreases
     # verified, not linearised: the final θ really gives 142 (independent closed form)
     a, b = res.theta
@@ -100,13 +106,17 @@ def test_feasible_without_reward_stops_at_once():
     assert res.iterations == 0 and "no reward" in res.stop_reason
 
 
-@pytest.mark.parametrize("variant", ["paper", "unconstrained"])
-def test_baselines_run_all_iterations_without_verification(variant):
+@pytest.mark.parametrize(
+    ("variant", "after_5_10_20"), [("paper", (131, 136, 139)), ("unconstrained", (129, 135, 139))]
+)
+def test_baselines_run_all_iterations_without_verification(variant, after_5_10_20):
     sc = car_scenario()
     res = RFGGD(sc, 150, AdaptSettings(variant=variant, iterations=20)).run(np.array([3.0, 1.0]))
     assert res.iterations == 20 and len(res.history) == 21
     assert all(c.accepted for c in res.history)
-    assert 91 < res.final_time_to_infeasibility < 142  # improves, but does not reach the limit
+    tti = per_iteration_tti(res)
+    assert (tti[5], tti[10], tti[20]) == after_5_10_20  # improves, but not to the limit 142
+    assert res.final_time_to_infeasibility == after_5_10_20[-1]
     steps = np.diff(np.array([c.theta for c in res.history]), axis=0)
     assert np.abs(steps).max() <= 0.01 * 100 + 1e-9  # β · box
 

@@ -416,7 +416,9 @@ def adapt_result(run: MethodRun) -> AdaptResult:
     )
 
 
-register_method("rfggd", lambda s: RFGGDMethod(dataclasses.replace(s, variant="verified")))
+# ``rfggd`` runs the configured ``adaptation.variant`` (``verified`` unless the config says
+# otherwise); the other names fix theirs.
+register_method("rfggd", RFGGDMethod)
 register_method("rfggd_paper", lambda s: RFGGDMethod(dataclasses.replace(s, variant="paper")))
 register_method(
     "rfggd_unconstrained", lambda s: RFGGDMethod(dataclasses.replace(s, variant="unconstrained"))

@@ -256,9 +256,13 @@ def _reward_mean(scenario: Scenario, roll: Rollout) -> float | None:
 
 
 def _per_iteration(res: AdaptResult) -> list[int]:
-    """Time to infeasibility of the current iterate after each iteration (0 = initial)."""
+    """Time to infeasibility of the current iterate after each iteration (0 = initial θ₀); with
+    global starts, of the iterates of the start the run chose (``res.start``), from its point."""
+    mine = [c for c in res.history if c.start == res.start and c.accepted]
     out = [res.initial_time_to_infeasibility]
+    current = next((c.time_to_infeasibility for c in mine if c.iteration == 0), out[0])
     for it in range(1, res.iterations + 1):
-        acc = [c.time_to_infeasibility for c in res.history if c.iteration == it and c.accepted]
-        out.append(acc[-1] if acc else out[-1])
+        acc = [c.time_to_infeasibility for c in mine if c.iteration == it]
+        current = acc[-1] if acc else current
+        out.append(current)
     return out

@@ -10,8 +10,18 @@ from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import settings
 
 settings.register_profile("ci", derandomize=True, print_blob=True, deadline=None, database=None)
 settings.register_profile("explore", derandomize=False, print_blob=True, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture(scope="session")
+def shipped_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """Short runs of every shipped config through the CLI, in this process, with what each
+    figure drew right after the run (:func:`tests.figures.run_shipped`)."""
+    from tests.figures import run_shipped
+
+    return run_shipped(tmp_path_factory.mktemp("shipped"))

@@ -373,6 +373,32 @@ def test_plot_iterates_and_tti(tmp_path: Path, heatmap_csv: Path) -> None:
     assert ax["ylim"] == (0.0, 1.08 * 142)
 
 
+def test_iterates_of_one_global_start(tmp_path: Path) -> None:
+    """With several starts in iterations.csv the path is that of ``start`` alone."""
+    columns = ["iteration", "candidate", "a", "b", "time_to_infeasibility", "accepted", "start"]
+    rows = [
+        [0, 0, 3.0, 1.0, 91, False, 0],  # θ₀, not refined
+        [0, 0, 8.0, 8.0, 120, True, 1],
+        [0, 0, 20.0, 2.0, 110, True, 2],
+        [1, 1, 10.0, 9.0, 130, True, 1],
+        [1, 1, 25.0, 3.0, 118, True, 2],
+        [2, 1, 12.0, 11.0, 125, False, 1],
+        [2, 2, 11.0, 10.0, 135, True, 1],
+    ]
+    path = tmp_path / "iterations.csv"
+    write_csv_atomic(path, columns, rows)
+    iterates.plot_iterates(path, tmp_path / "it.png", start=1)
+    iterates.plot_tti_vs_iteration(path, tmp_path / "tti.png", start=1)
+    (ax,) = fig.plot_axes(drawn(tmp_path / "it.png"))
+    fig.assert_xy(fig.labelled(ax, "accepted iterate"), [8, 10, 11], [8, 9, 10])
+    fig.assert_xy(fig.labelled(ax, "start (global start 1)"), [8], [8])
+    others = fig.labelled(ax, "other candidate (rejected, other starts)")
+    fig.assert_xy(others, [3, 20, 25, 12], [1, 2, 3, 11])
+    assert [(t["xytext"], t["xy"]) for t in ax["texts"]] == [((8, 8), (10, 9)), ((10, 9), (11, 10))]
+    (ax,) = fig.plot_axes(drawn(tmp_path / "tti.png"))
+    fig.assert_xy(fig.labelled(ax, "accepted iterate"), [0, 1, 2], [120, 130, 135])
+
+
 def test_accepted_rows_form_the_path(tmp_path: Path) -> None:
     from rfggd_cli.artifacts import read_csv
 

@@ -1,5 +1,10 @@
 r"""Paper Fig. 4: the accepted RFGGD iterates θ₀ → θ₁ → … over T(θ) (``iterates.png``) and
-T(θ_k) against the iteration k (``tti_vs_iteration.png``), both read from ``iterations.csv``."""
+T(θ_k) against the iteration k (``tti_vs_iteration.png``), both read from ``iterations.csv``.
+
+With global starts (``adaptation.starts``) the iterations of several starts share the file (its
+``start`` column); the path drawn is that of the start the run chose (metrics ``start``), and
+every other evaluated candidate (rejected ones, the unrefined starts, the iterates of the other
+refined starts) is a grey cross."""
 
 from __future__ import annotations
 
@@ -35,13 +40,31 @@ WIDE_SPAN = 3.0  # ... or spanning more than this many times the map's extent
 PATH_COLOUR = "crimson"
 
 
-def _accepted_rows(table: Mapping[str, Sequence[str]]) -> tuple[np.ndarray, np.ndarray]:
-    """Row indices of the accepted iterates in iteration order, and of the rejected candidates."""
-    accepted = flags(table, "accepted", default=True)
+def _accepted_rows(
+    table: Mapping[str, Sequence[str]], start: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices of the path (the accepted iterates of global start ``start``, or every
+    accepted row when ``start`` is None or the file has no ``start`` column) in iteration
+    order, and of every other row (rejected candidates, other starts)."""
+    on_path = flags(table, "accepted", default=True)
+    if start is not None and "start" in table:
+        on_path &= csv_column(table, "start") == start
     iteration = csv_column(table, "iteration")
-    rows = np.flatnonzero(accepted)
+    rows = np.flatnonzero(on_path)
     rows = rows[np.argsort(iteration[rows], kind="stable")]
-    return rows, np.flatnonzero(~accepted)
+    return rows, np.flatnonzero(~on_path)
+
+
+def _others_label(table: Mapping[str, Sequence[str]], start: int | None) -> str:
+    """Label of the grey crosses: rejected candidates, and the other starts when there are."""
+    starts = csv_column(table, "start")
+    if start is None or np.unique(starts[np.isfinite(starts)]).size <= 1:
+        return "rejected candidate"
+    return "other candidate (rejected, other starts)"
+
+
+def _start_label(start: int | None) -> str:
+    return "start θ₀" if not start else f"start (global start {start})"
 
 
 def _draw_background(
@@ -88,7 +111,7 @@ def _log_wide_axes(ax: Axes, points: np.ndarray, mesh: QuadMesh | None) -> None:
             set_scale("log")
 
 
-def _draw_iterate_path(ax: Axes, points: np.ndarray) -> None:
+def _draw_iterate_path(ax: Axes, points: np.ndarray, start_label: str = "start θ₀") -> None:
     """Accepted iterates, shape (k, 2): joined by arrows, start and end marked."""
     points = points[np.isfinite(points).all(axis=1)]
     if not len(points):
@@ -118,7 +141,7 @@ def _draw_iterate_path(ax: Axes, points: np.ndarray) -> None:
         markersize=8,
         markerfacecolor="white",
         markeredgecolor="k",
-        label="start θ₀",
+        label=start_label,
     )
     ax.plot(
         *points[-1], "*", markersize=13, markerfacecolor="gold", markeredgecolor="k", label="end"
@@ -132,12 +155,15 @@ def plot_iterates(
     heatmap_csv: Path | None = None,
     param_names: Sequence[str] = ("a", "b"),
     title: str | None = None,
+    start: int | None = None,
 ) -> Path:
     """Paper Fig. 4(a)/(c): the accepted RFGGD iterates in the plane of the first two
     parameters, joined by arrows in the direction of the update, start and end marked, over
     the sweep's time-to-infeasibility map when ``heatmap_csv`` spans both parameters.
     Rejected candidates are small grey crosses. An axis along which the iterates run far
-    beyond the map (or span more than a factor 20 without one) is log-scaled. Returns ``out``.
+    beyond the map (or span more than a factor 20 without one) is log-scaled. ``start``: the
+    global start whose iterates form the path (module docstring; None: every accepted row).
+    Returns ``out``.
     """
     out, iterations_csv = Path(out), Path(iterations_csv)
     names = tuple(param_names)[:2]
@@ -146,7 +172,7 @@ def plot_iterates(
     table = read_csv(iterations_csv)
     require(table, ("iteration", *names), iterations_csv)
     points = np.column_stack([csv_column(table, name) for name in names])
-    accepted, rejected = _accepted_rows(table)
+    accepted, rejected = _accepted_rows(table, start)
     with png_figure(out) as (fig, ax):
         mesh = None if heatmap_csv is None else _draw_background(fig, ax, Path(heatmap_csv), names)
         ax.plot(
@@ -155,9 +181,9 @@ def plot_iterates(
             "x",
             color="0.55",
             markersize=4,
-            label="rejected candidate",
+            label=_others_label(table, start),
         )
-        _draw_iterate_path(ax, points[accepted])
+        _draw_iterate_path(ax, points[accepted], _start_label(start))
         _log_wide_axes(ax, points, mesh)
         ax.set(
             xlabel=axis_label(names[0]),
@@ -169,17 +195,23 @@ def plot_iterates(
 
 
 def plot_tti_vs_iteration(
-    iterations_csv: Path, out: Path, *, max_steps: int | None = None, title: str | None = None
+    iterations_csv: Path,
+    out: Path,
+    *,
+    max_steps: int | None = None,
+    title: str | None = None,
+    start: int | None = None,
 ) -> Path:
     """Paper Fig. 4(b)/(d): time to infeasibility (steps) of the accepted iterate against the
     RFGGD iteration, as a step plot with markers; rejected candidates as grey crosses and a
-    dashed line at ``max_steps`` ("physical limit"). Returns ``out``.
+    dashed line at ``max_steps`` ("physical limit"). ``start`` as in :func:`plot_iterates`.
+    Returns ``out``.
     """
     out, iterations_csv = Path(out), Path(iterations_csv)
     table = read_csv(iterations_csv)
     require(table, ("iteration", TTI), iterations_csv)
     iteration, tti = csv_column(table, "iteration"), csv_column(table, TTI)
-    accepted, rejected = _accepted_rows(table)
+    accepted, rejected = _accepted_rows(table, start)
     keep = accepted[np.isfinite(iteration[accepted]) & np.isfinite(tti[accepted])]
     with png_figure(out) as (_, ax):
         ax.step(
@@ -197,7 +229,7 @@ def plot_tti_vs_iteration(
             "x",
             color="0.55",
             markersize=4,
-            label="rejected candidate",
+            label=_others_label(table, start),
         )
         if max_steps is not None:
             ax.axhline(max_steps, linestyle="--", color="0.3", linewidth=1, label="physical limit")
@@ -245,6 +277,8 @@ def redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     heatmap = run_dir / "heatmap.csv"
     names = _param_names(metrics, iterations)
     title = run_title(metrics)
+    start = metrics.get("start")
+    start = int(start) if isinstance(start, int | float) and math.isfinite(start) else None
     written = []
     if len(names) >= 2:
         written.append(
@@ -254,6 +288,7 @@ def redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
                 heatmap_csv=heatmap if heatmap.is_file() else None,
                 param_names=names[:2],
                 title=f"RFGGD iterates, {title}" if title else None,
+                start=start,
             )
         )
     written.append(
@@ -262,6 +297,7 @@ def redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
             run_dir / "tti_vs_iteration.png",
             max_steps=_physical_limit(metrics),
             title=f"time to infeasibility per iteration, {title}" if title else None,
+            start=start,
         )
     )
     return written

@@ -246,6 +246,17 @@ def record_artifact(path: str | Path) -> None:
             handle.write(path.name + "\n")
 
 
+def _unrecord(path: Path, name: str) -> None:
+    """Remove ``name`` from the manifest of run directory ``path`` (if it is listed)."""
+    manifest = path / MANIFEST
+    if not manifest.is_file():
+        return
+    names = manifest.read_text(encoding="utf-8").splitlines()
+    if name in names:
+        kept = "".join(f"{n}\n" for n in names if n != name)
+        manifest.write_text(kept, encoding="utf-8")
+
+
 def _recorded(path: Path) -> set[str]:
     """Names in the manifest of a run directory (empty without one)."""
     try:
@@ -314,6 +325,7 @@ def prepare_output_dir(path: str | Path, *, overwrite: bool = False, resume: boo
     entries = [entry for entry in path.iterdir() if not entry.name.startswith(".")]
     if resume:
         (path / INTERRUPTED).unlink(missing_ok=True)
+        _unrecord(path, INTERRUPTED)  # the resumed directory's manifest lists what it holds
     elif overwrite:
         _remove_artifacts(path)
         (path / MANIFEST).write_text("", encoding="utf-8")

@@ -240,6 +240,19 @@ def test_resume_keeps_the_run_and_drops_the_marker(tmp_path: Path) -> None:
     assert (run / "chunks" / "000.csv").exists()
 
 
+def test_resume_drops_the_marker_from_the_manifest(tmp_path: Path) -> None:
+    """An interrupted, then resumed directory lists what an uninterrupted one lists."""
+    run = prepare_output_dir(tmp_path / "run")
+    write_text_atomic(run / "config.yaml", "scenario: car\n")
+    mark_interrupted(run)
+    assert (run / MANIFEST).read_text().splitlines() == ["config.yaml", "INTERRUPTED"]
+    prepare_output_dir(run, resume=True)
+    assert (run / MANIFEST).read_text().splitlines() == ["config.yaml"]
+    write_json_atomic(run / "metrics.json", {})
+    assert (run / MANIFEST).read_text().splitlines() == ["config.yaml", "metrics.json"]
+    assert is_complete(run)
+
+
 def test_overwrite_and_resume_exclude_each_other(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="exclude each other"):
         prepare_output_dir(tmp_path, overwrite=True, resume=True)

@@ -1,5 +1,9 @@
-"""Faults: a sweep killed with SIGKILL resumes byte-identically; SIGINT exits 130 and marks the
-directory; numerical faults are recorded per cell, never turned into zeros; determinism."""
+"""Faults: a sweep killed with SIGKILL or interrupted with SIGINT (exit 130, the directory marked)
+resumes byte-identically to an uninterrupted sweep; numerical faults are recorded per cell,
+never turned into zeros; determinism, artifact by artifact.
+
+The subprocesses run the ``rfggd`` executable with this checkout first on ``PYTHONPATH``, so
+they run the code under test (the executable alone imports whatever checkout is installed)."""
 
 from __future__ import annotations
 
@@ -21,8 +25,15 @@ from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.car import car_scenario
 from rfggd_cli.sweep import _summary, run_sweep
+from tests.paths import ROOT
 
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
+CHECKOUT = {
+    **os.environ,
+    "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+}  # the environment of every subprocess: this checkout's rfggd_cli first
+# what a resumed sweep may do differently from an uninterrupted one
+RUN_DEPENDENT = ("wall_seconds", "computed_chunks", "resumed_chunks")
 
 SLOW_SWEEP = {
     "scenario": "leader_follower",
@@ -45,7 +56,47 @@ def start_sweep(cfg: Path, out: Path, *extra: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        env=CHECKOUT,
     )
+
+
+def rfggd(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([RFGGD, *args], capture_output=True, text=True, env=CHECKOUT)
+
+
+def test_subprocesses_run_this_checkout() -> None:
+    probe = subprocess.run(
+        [sys.executable, "-c", "import rfggd_cli; print(rfggd_cli.__file__)"],
+        capture_output=True, text=True, env=CHECKOUT, cwd="/",
+    )  # fmt: skip
+    assert Path(probe.stdout.strip()).resolve() == ROOT / "rfggd_cli" / "__init__.py"
+
+
+@pytest.fixture(scope="module")
+def reference_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """SLOW_SWEEP run once, uninterrupted."""
+    base = tmp_path_factory.mktemp("reference")
+    cfg = write_config(base, SLOW_SWEEP)
+    ref = rfggd("sweep", str(cfg), "--out", str(base / "ref"), "--quiet")
+    assert ref.returncode == 0, ref.stdout + ref.stderr
+    return base / "ref"
+
+
+def assert_same_sweep(out: Path, ref: Path) -> None:
+    """Every artifact of ``out`` equals the uninterrupted sweep's, byte for byte (metrics.json
+    up to RUN_DEPENDENT, the manifest up to its order)."""
+    files = sorted(p.relative_to(ref) for p in ref.rglob("*") if p.is_file())
+    assert sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file()) == files
+    for name in files:
+        if name.name in ("metrics.json", ".rfggd-artifacts"):
+            continue
+        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+    manifest = sorted((out / ".rfggd-artifacts").read_text().splitlines())
+    assert manifest == sorted((ref / ".rfggd-artifacts").read_text().splitlines())
+    ours, theirs = (json.loads((d / "metrics.json").read_text()) for d in (out, ref))
+    for key in RUN_DEPENDENT:
+        ours.pop(key), theirs.pop(key)
+    assert ours == theirs
 
 
 def wait_for_chunks(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120.0) -> None:
@@ -57,14 +108,8 @@ def wait_for_chunks(out: Path, n: int, proc: subprocess.Popen, timeout: float = 
 
 
 @pytest.mark.slow
-def test_sigkill_then_resume_is_byte_identical(tmp_path):
+def test_sigkill_then_resume_is_byte_identical(tmp_path, reference_sweep):
     cfg = write_config(tmp_path, SLOW_SWEEP)
-    ref = subprocess.run(
-        [RFGGD, "sweep", str(cfg), "--out", str(tmp_path / "ref"), "--quiet"],
-        capture_output=True,
-        text=True,
-    )
-    assert ref.returncode == 0, ref.stdout + ref.stderr
     out = tmp_path / "killed"
     proc = start_sweep(cfg, out)
     wait_for_chunks(out, 2, proc)
@@ -72,23 +117,17 @@ def test_sigkill_then_resume_is_byte_identical(tmp_path):
     proc.wait(timeout=30)
     assert not (out / "heatmap.csv").exists() and not (out / "metrics.json").exists()
     assert not is_complete(out)
-    again = subprocess.run(
-        [RFGGD, "sweep", str(cfg), "--out", str(out)], capture_output=True, text=True
-    )
+    again = rfggd("sweep", str(cfg), "--out", str(out))
     assert again.returncode == 2 and "already holds a run" in again.stdout + again.stderr
-    res = subprocess.run(
-        [RFGGD, "sweep", str(cfg), "--out", str(out), "--resume", "--quiet"],
-        capture_output=True,
-        text=True,
-    )
+    res = rfggd("sweep", str(cfg), "--out", str(out), "--resume", "--quiet")
     assert res.returncode == 0, res.stdout + res.stderr
-    assert (out / "heatmap.csv").read_bytes() == (tmp_path / "ref" / "heatmap.csv").read_bytes()
+    assert_same_sweep(out, reference_sweep)
     m = json.loads((out / "metrics.json").read_text())
     assert m["resumed_chunks"] >= 2 and m["computed_chunks"] + m["resumed_chunks"] == 6
 
 
 @pytest.mark.slow
-def test_sigint_stops_cleanly_with_130_and_marks_interrupted(tmp_path):
+def test_sigint_then_resume_is_byte_identical(tmp_path, reference_sweep):
     cfg = write_config(tmp_path, SLOW_SWEEP)
     out = tmp_path / "int"
     proc = start_sweep(cfg, out)
@@ -98,12 +137,18 @@ def test_sigint_stops_cleanly_with_130_and_marks_interrupted(tmp_path):
     assert proc.returncode == 130, output
     assert "Traceback" not in output and "interrupted" in output
     assert (out / "INTERRUPTED").exists() and not (out / "metrics.json").exists()
-    res = subprocess.run(
-        [RFGGD, "sweep", str(cfg), "--out", str(out), "--resume", "--quiet"],
-        capture_output=True,
-        text=True,
-    )
-    assert res.returncode == 0 and is_complete(out)
+    assert not (out / "heatmap.csv").exists() and not is_complete(out)
+    done = sorted(p.name for p in (out / "chunks").glob("chunk-*.csv"))
+    kept = {name: (out / "chunks" / name).read_bytes() for name in done}
+    res = rfggd("sweep", str(cfg), "--out", str(out), "--resume", "--quiet")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert is_complete(out) and not (out / "INTERRUPTED").exists()
+    assert_same_sweep(out, reference_sweep)
+    for name, data in kept.items():  # the chunks finished before the interrupt were kept
+        assert (out / "chunks" / name).read_bytes() == data
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["resumed_chunks"] == len(done) >= 1
+    assert m["computed_chunks"] + m["resumed_chunks"] == 6
 
 
 def test_resume_refuses_a_different_sweep(tmp_path):
@@ -129,7 +174,9 @@ def test_nan_state_is_a_recorded_failure_not_a_zero():
     assert _summary(roll, 0, False) == (20, True, "ok")
 
 
-def test_same_config_gives_identical_csv_bytes(tmp_path):
+def test_same_config_gives_identical_artifacts(tmp_path):
+    """Every artifact of a leader-follower run, byte for byte: both CSVs, config.yaml, the panels
+    and the animation; metrics.json but for the wall time."""
     cfg = parse_config(
         {
             "scenario": "leader_follower",
@@ -142,6 +189,15 @@ def test_same_config_gives_identical_csv_bytes(tmp_path):
 
     run_experiment(cfg, out_dir=tmp_path / "a")
     run_experiment(cfg, out_dir=tmp_path / "b")
-    for name in ("trajectory.csv",):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "b").iterdir())
+    assert set(names) >= {"config.yaml", "trajectory.csv", "trajectory_initial.csv",
+                          "leader_follower.png", "follow.gif", "metrics.json"}  # fmt: skip
+    for name in names:
+        if name != "metrics.json":
+            assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    a, b = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in "ab")
+    a.pop("wall_seconds"), b.pop("wall_seconds")
+    assert a == b
     assert os.path.getsize(tmp_path / "a" / "trajectory.csv") > 1000
+    assert a["constant_time_to_infeasibility"] == 60 and a["time_to_infeasibility"] == 60

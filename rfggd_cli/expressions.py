@@ -13,12 +13,16 @@ with a did-you-mean hint for a misspelled name. The text is parsed with :mod:`as
 tree is walked node by node into sympy objects, so nothing from a config is ever passed to
 ``eval``, ``sympify`` or ``exec``. Integer exponents are kept exact (``x**2`` stays a
 polynomial); a numeric exponent above ``MAX_EXPONENT`` in magnitude is refused, so that
-``10**10**10`` cannot make sympy compute a huge integer.
+``10**10**10`` cannot make sympy compute a huge integer. An expression whose value is not a
+finite real wherever it is defined (``1/0``, ``log(0)``, ``sqrt(-1)``, ``1e400``: sympy's
+``zoo``, ``oo``, ``nan`` or ``I`` in it) or that holds a number beyond the float range
+(``10**1000``) is refused too.
 """
 
 from __future__ import annotations
 
 import ast
+import sys
 from collections.abc import Mapping
 
 import sympy
@@ -41,6 +45,14 @@ NAMED_CONSTANTS = {"pi": sympy.pi}
 RESERVED = frozenset({*FUNCTIONS, *NAMED_CONSTANTS})
 MAX_LENGTH = 10_000  # characters of one expression
 MAX_EXPONENT = 1_000  # largest |numeric exponent|
+FLOAT_MAX = sys.float_info.max
+NOT_FINITE_REAL = {
+    sympy.zoo: "a division by zero, e.g. 1/0 or log(0)",
+    sympy.nan: "an undefined value, e.g. 0/0",
+    sympy.oo: "an infinite number, e.g. 1e400",
+    -sympy.oo: "an infinite number, e.g. -1e400",
+    sympy.I: "an imaginary number, e.g. sqrt(-1)",
+}  # constants that make an expression not a finite real, and where they come from
 _BINARY = {
     ast.Add: lambda a, b: a + b,
     ast.Sub: lambda a, b: a - b,
@@ -163,9 +175,33 @@ def parse_expression(value: str | float | int, symbols: Mapping[str, sympy.Expr]
     except (ValueError, RecursionError, MemoryError):
         raise ExpressionError("cannot be parsed (nested too deeply?)") from None
     try:
-        return _Builder(value.strip(), symbols).build(tree.body)
+        expression = _Builder(value.strip(), symbols).build(tree.body)
     except RecursionError:
         raise ExpressionError("is nested too deeply") from None
+    except ExpressionError:
+        raise
+    except (TypeError, ValueError, ArithmeticError) as exc:  # sympy evaluating e.g. atan2(0, nan)
+        raise ExpressionError(f"cannot be evaluated: {exc}") from None
+    return _finite_real(expression)
+
+
+def _finite_real(expression: sympy.Expr) -> sympy.Expr:
+    """``expression``, or ExpressionError when it contains a non-finite or non-real constant,
+    or a number beyond the float range (``10**1000``, which sympy keeps exact)."""
+    for constant, origin in NOT_FINITE_REAL.items():
+        if expression.has(constant):
+            raise ExpressionError(f"is not a finite real number: it contains {origin}")
+    if expression.has(sympy.AccumBounds):
+        raise ExpressionError(
+            "is not a finite real number: it contains a function of an infinite number, e.g. "
+            "sin(1e400)"
+        )
+    for number in expression.atoms(sympy.Number):
+        if abs(number) > FLOAT_MAX:
+            raise ExpressionError(
+                f"contains a number beyond the float range (|x| <= {FLOAT_MAX:.4g})"
+            )
+    return expression
 
 
 def is_identifier(name: str) -> bool:

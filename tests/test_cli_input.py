@@ -532,11 +532,17 @@ OVERRIDES = st.lists(
 )
 @given(document=TOP, overrides=OVERRIDES)
 def test_fuzz_validate_never_crashes(tmp_path: Path, document: Any, overrides: list[str]) -> None:
+    """Valid (exit 0) or bad input (exit 2, ``error: key.path: message`` lines). A validator
+    that fails is an internal error (exit 1, the exception's type and ``--debug``; see
+    ``parse_config``), never reported as bad input, so it fails this test."""
     path = tmp_path / "fuzz.yaml"
     path.write_text(yaml.safe_dump(document, allow_unicode=True), encoding="utf-8")
     args = ["validate", str(path), *(f"--set={override}" for override in overrides)]
     result = runner.invoke(app, args)
     assert result.exit_code in (0, 2), (result.output, result.exception)
     assert "Traceback" not in result.output
-    if result.exit_code == 2 and result.stderr:
-        assert all(line.startswith("error: ") for line in result.stderr.splitlines())
+    assert "run with --debug" not in result.stderr, result.stderr  # an internal error
+    if result.exit_code == 2:
+        lines = result.stderr.splitlines()
+        assert lines and all(line.startswith("error: ") for line in lines), result.stderr
+        assert all(": " in line.removeprefix("error: ") for line in lines), result.stderr

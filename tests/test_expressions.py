@@ -68,6 +68,18 @@ def test_integer_powers_stay_exact_polynomials():
         ("(" * 400 + "x" + ")" * 400, ["nested parentheses"]),
         ("-" * 5000 + "x", ["nested too deeply"]),
         ("x" + " + x" * 5000, ["longer than"]),
+        # not a finite real wherever defined: found by tests/test_config_fuzz.py
+        ("x/0", ["not a finite real number", "division by zero"]),
+        ("log(0) + x", ["division by zero"]),
+        ("0/0", ["undefined value"]),
+        ("atan2(0, 0)", ["undefined value"]),
+        ("sqrt(-1)*x", ["imaginary number"]),
+        ("(-1)**0.5", ["imaginary number"]),
+        ("1e400*x", ["an infinite number"]),
+        ("sin(1e400)", ["a function of an infinite number"]),
+        ("10**1000", ["beyond the float range"]),
+        ("1e308*1e308", ["beyond the float range"]),
+        ("atan2(abs(0), log(0))", ["cannot be evaluated"]),
     ],
 )
 def test_refused_with_the_offending_token(text, words):
@@ -77,6 +89,12 @@ def test_refused_with_the_offending_token(text, words):
     assert "\n" not in message
     for word in words:
         assert word in message, message
+
+
+@pytest.mark.parametrize("text", ["1e308", "2**1000*x", "exp(1000)", "sqrt(x)", "log(x)", "1/x"])
+def test_finite_where_defined_is_kept(text):
+    """Large but representable numbers, and singularities that depend on the state, parse."""
+    assert parse_expression(text, NAMES).free_symbols <= {x}
 
 
 def test_nothing_is_evaluated():

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import re
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -135,21 +136,58 @@ def _plain(node: Any) -> Any:
     return node
 
 
+def _huge_integers(node: Any, path: str = "") -> list[str]:
+    """``key.path: ...`` for every integer beyond the float range (no config value is one, and
+    every numeric field and expression constant would overflow converting it)."""
+    if isinstance(node, Mapping):
+        items: Any = node.items()
+    elif isinstance(node, list):
+        items = enumerate(node)
+    else:
+        if isinstance(node, int) and not isinstance(node, bool) and abs(node) > sys.float_info.max:
+            where = path or "<top level>"
+            return [
+                f"{where}: integer of {node.bit_length()} bits, beyond the float range "
+                f"(|x| <= {sys.float_info.max:.4g})"
+            ]
+        return []
+    return [p for key, value in items for p in _huge_integers(value, _dotted(path, key))]
+
+
+def _dotted(path: str, key: Any) -> str:
+    return f"{path}.{key}" if path else str(key)
+
+
 def parse_config(
     data: Mapping[str, Any], overrides: Sequence[str] = (), *, source: str = "<config>"
 ) -> ExperimentConfig:
     """Validate a config mapping (after applying ``overrides``) into an ExperimentConfig.
 
-    Raises ConfigError with one ``key.path: message`` line per problem.
+    Bad input raises ConfigError (exit code 2 in the CLI), one line per problem: ``key.path:
+    message`` for every problem of a key, an integer beyond the float range included, or
+    ``<source>: nested too deeply`` for a structure too deep to walk (recursive YAML aliases).
+    Those are the only causes. A validator that fails instead of reporting a problem (a
+    TypeError, ValueError, ArithmeticError, … raised by rfggd's validators or a scenario's) is
+    a bug, not bad input: its exception propagates (the CLI reports it on one line with its
+    type, exit code 1, and ``--debug`` shows the traceback), and the config fuzz tests
+    (``tests/test_config_fuzz.py``, ``tests/test_cli_input.py``) fail on it.
     """
+    from pydantic import ValidationError
+
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: top level must be a mapping, got {kind(data)}")
     try:
-        return ExperimentConfig.model_validate(apply_overrides(_plain(data), overrides))
+        merged = apply_overrides(_plain(data), overrides)
+        huge = _huge_integers(merged)
+        if huge:
+            raise ConfigError(huge)
+        return ExperimentConfig.model_validate(merged)
     except RecursionError:
         raise ConfigError(f"{source}: nested too deeply (recursive YAML aliases?)") from None
-    except (TypeError, ValueError, ArithmeticError) as exc:
-        raise ConfigError(f"{source}: cannot be validated: {type(exc).__name__}: {exc}") from exc
+    except ValidationError as exc:
+        # field errors are ConfigErrors already (ExperimentConfig._validate); a ValidationError
+        # here comes from a ValueError raised by a cross-field check instead of a report
+        raise RuntimeError(f"{source}: a validator failed: {exc}") from exc
 
 
 def _read_text(path: Path) -> str:

@@ -598,7 +598,11 @@ def _cost(
             f"{names})"
         )
         return None, (0.0,) * len(sym.inputs)
-    Hn = np.array(H.subs(const_values).evalf(), dtype=float)
+    entries = [_number(e, const_values) for e in H]
+    if any(v is None or not np.isfinite(v) for v in entries):
+        col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS} (its quadratic part in u)")
+        return None, (0.0,) * len(sym.inputs)
+    Hn = np.array(entries, dtype=float).reshape(H.shape)
     eig = np.linalg.eigvalsh(0.5 * (Hn + Hn.T)) if Hn.size else np.zeros(0)
     if eig.size and eig.min() < -PSD_TOL * max(1.0, np.abs(eig).max()):
         col.problems.append(
@@ -609,7 +613,11 @@ def _cost(
     lin = [sympy.diff(expr, u).subs(at_zero) for u in sym.inputs]
     hessian = None if not Hn.any() else tuple(tuple(float(v) for v in row) for row in Hn)
     if all(not (e.free_symbols & {sym.t, *sym.states}) for e in lin):
-        return hessian, tuple(float(sympy.sympify(e).subs(const_values)) for e in lin)
+        linear = [_number(e, const_values) for e in lin]
+        if any(v is None or not np.isfinite(v) for v in linear):
+            col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS} (its linear part in u)")
+            return None, (0.0,) * len(sym.inputs)
+        return hessian, tuple(float(v) for v in linear)
     fn = compiled(lin)
     consts = tuple(const_values.values())
 
@@ -644,9 +652,11 @@ def _bounds(
             if expr is None:
                 continue
             if not expr.free_symbols & {sym.t, *sym.states}:
-                number = float(
-                    sympy.sympify(expr).subs(dict(zip(sym.constants, consts, strict=True)))
-                )
+                number = _number(expr, dict(zip(sym.constants, consts, strict=True)))
+                if number is None:
+                    key = f"{src.bounds_key}.{name}.{index}"
+                    col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS}")
+                    continue
                 if not (
                     (side == "max" and number == np.inf) or (side == "min" and number == -np.inf)
                 ):
@@ -656,14 +666,37 @@ def _bounds(
     return tuple(rows)
 
 
+NOT_FINITE_WITH_CONSTANTS = "is not a real number with the constants' values (e.g. 1/M with M = 0)"
+
+
+def _number(expr: sympy.Expr, const_values: Mapping[sympy.Symbol, float]) -> float | None:
+    """The value of an expression free of t and x with the constants' values: a float (±inf
+    included), or None when it is not real (complex, NaN, undefined such as 1/0)."""
+    value = sympy.sympify(expr).subs(dict(const_values))
+    try:
+        number = complex(value.evalf())
+    except (TypeError, ValueError, ArithmeticError):
+        return None
+    if number.imag != 0 or np.isnan(number.real):
+        return None
+    return float(number.real)
+
+
 def nonfinite_at(system: CompiledSystem, t0: float, x0: np.ndarray, theta: np.ndarray) -> list[str]:
-    """Keys of the system parts that are NaN or ±inf at (t₀, x₀) with parameters θ."""
+    """Keys of the system parts that are NaN or ±inf at (t₀, x₀) with parameters θ (a value
+    too large for a float, which Python arithmetic on the constants raises for, included)."""
     x = np.asarray(x0, dtype=float)[None]
     th = np.asarray(theta, dtype=float)[None]
     bad = []
     with np.errstate(all="ignore"):
         for key, check in system.checks:
-            values = np.concatenate([np.ravel(v) for v in check(t0, x, th)])
+            try:
+                values = np.concatenate(
+                    [np.ravel(np.asarray(v, dtype=float)) for v in check(t0, x, th)]
+                )
+            except ArithmeticError:  # e.g. M**1000 or 10**1000 with the constants as floats
+                bad.append(key)
+                continue
             if not np.isfinite(values).all():
                 bad.append(key)
     return bad

@@ -870,7 +870,7 @@ RUNS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "lfs_run": ("run", "leader_follower_system.yaml", ("--set", "adaptation.method=none",
                 "--set", "steps=100")),
     "acc_run": ("run", "acc.yaml", ("--set", "controller.params.alpha=5", "--set", "steps=400",
-                "--set", "adaptation.iterations=4")),
+                "--set", "adaptation.iterations=4", "--set", "adaptation.refine=2")),
     "acc_sweep": ("sweep", "acc.yaml", ("--set", "steps=400", "--set", "sweep.axes.alpha.num=4",
                   "--set", "sweep.axes.k.num=3")),
     "di_run": ("run", "double_integrator.yaml", ("--set", "controller.params.p1=10", "--set",
@@ -883,7 +883,8 @@ FIGURE_SUFFIXES = (".png", ".gif")
 
 def run_shipped(base: Path) -> dict[str, dict[str, Any]]:
     """Run every entry of RUNS through the CLI in this process into ``base/<name>``; returns per
-    run its directory, the drawn data and the bytes of every figure it wrote."""
+    run its directory, what it printed, the drawn data and the bytes of every figure it
+    wrote. (Progress bars are silent: the output is not a terminal.)"""
     from typer.testing import CliRunner
 
     from rfggd_cli.cli import app
@@ -892,12 +893,13 @@ def run_shipped(base: Path) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for name, (command, config, options) in RUNS.items():
         run_dir = base / name
-        args = [command, str(CONFIGS / config), *options, "--out", str(run_dir), "-q"]
+        args = [command, str(CONFIGS / config), *options, "--out", str(run_dir)]
         result = runner.invoke(app, args)
         assert result.exit_code == 0, (name, result.output, result.exception)
         figures = sorted(p for p in run_dir.iterdir() if p.suffix in FIGURE_SUFFIXES)
         out[name] = {
             "dir": run_dir,
+            "stdout": result.stdout,
             "drawn": {p.name: drawn(p) for p in figures},
             "bytes": {p.name: p.read_bytes() for p in figures},
         }

@@ -85,13 +85,14 @@ def test_iterates_are_iterations_csv(shipped_runs: dict, name: str) -> None:
 
 
 def test_iterates_of_a_run_with_global_starts_follow_the_chosen_start(shipped_runs: dict) -> None:
-    """configs/acc.yaml refines 3 of 16 Sobol starts: the path is the chosen start's only."""
+    """configs/acc.yaml draws 16 Sobol starts (2 refined here): the path is the chosen start's
+    only."""
     run_dir = shipped_runs["acc_run"]["dir"]
     m = fig.metrics(run_dir)
     tab = fig.table(run_dir / "iterations.csv")
     refined = {s for s, a, i in zip(tab["start"], tab["accepted"], tab["iteration"], strict=True)
                if a == "true" and i == "0"}  # fmt: skip
-    assert len(refined) == 3 and m["start"] > 0
+    assert len(refined) == 2 and m["start"] > 0
     ax = fig.plot_axes(drawn_of(shipped_runs, "acc_run", "iterates.png"))[0]
     path = fig.labelled(ax, "accepted iterate")
     assert path["x"].size == sum(1 for s, a in zip(tab["start"], tab["accepted"], strict=True)

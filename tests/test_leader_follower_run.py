@@ -24,7 +24,6 @@ from rfggd_cli.cli import app
 from rfggd_cli.config import dump_config_yaml, load_config
 from rfggd_cli.experiment import adapt_settings
 from rfggd_cli.online import run_online
-from rfggd_cli.plots import drawn
 from rfggd_cli.scenarios import build_scenario
 from tests import figures as fig
 
@@ -48,17 +47,13 @@ def invoke(*args: Any) -> Any:
 
 
 @pytest.fixture(scope="module")
-def lf_dir(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    out = tmp_path_factory.mktemp("lf") / "run"
-    sets = [part for o in OVERRIDES for part in ("--set", o)]
-    result = invoke("run", LF, *sets, "--out", out)
-    assert result.exit_code == 0, result.output
-    return {
-        "dir": out,
-        "stdout": result.stdout,
-        "drawn": {name: drawn(out / name) for name in FIGURES},
-        "bytes": {name: (out / name).read_bytes() for name in FIGURES},
-    }
+def lf_dir(shipped_runs: dict) -> dict[str, Any]:
+    """``rfggd run configs/leader_follower.yaml --set steps=40 --set adaptation.horizon=4``,
+    run once for the session (tests.figures.RUNS["lf_run"])."""
+    command, config, options = fig.RUNS["lf_run"]
+    assert (command, config) == ("run", "leader_follower.yaml")
+    assert list(options) == [part for o in OVERRIDES for part in ("--set", o)]
+    return shipped_runs["lf_run"]
 
 
 def test_the_directory_holds_exactly_its_artifacts(lf_dir: dict) -> None:
@@ -186,12 +181,10 @@ def plotted(run_dir: Path) -> list[str]:
     return [Path(line.removeprefix("wrote ")).name for line in result.stdout.splitlines()]
 
 
-def test_redraw_of_the_run_equals_the_run(lf_dir: dict, tmp_path: Path) -> None:
-    run_dir = copy_without(lf_dir, tmp_path, *FIGURES)
-    assert plotted(run_dir) == list(FIGURES)
-    for name in FIGURES:
-        fig.assert_same_drawing(drawn(run_dir / name), lf_dir["drawn"][name], name)
-        assert (run_dir / name).read_bytes() == lf_dir["bytes"][name]
+def test_redraw_of_the_run_equals_the_run(lf_dir: dict) -> None:
+    """Drawn by tests/test_figure_data.py::test_plot_redraw_equals_what_the_run_drew[lf_run];
+    here: the run drew exactly its two figures."""
+    assert sorted(lf_dir["drawn"]) == sorted(FIGURES)
 
 
 def test_redraw_without_the_constant_run_draws_the_adaptive_run_alone(

@@ -141,6 +141,10 @@ def run_compare(
         "max_steps": config.steps,
         "info": dict(scenario.info),
         "param_names": list(scenario.param_names),
+        # the names the generic figures draw by (a barriers.png over the horizons)
+        "states": list(scenario.dynamics.state_names),
+        "inputs": list(scenario.dynamics.input_names),
+        "certificates": [c.name for c in scenario.controller.certificates],
     }
     if horizons:
         metrics |= {"horizons": [int(h) for h in horizons], "rows": rows}

@@ -118,8 +118,8 @@ def lf_runs(run_dir: Path, name: str) -> tuple[list, list]:
     """(panel runs, animated runs) as (label, trajectory csv)."""
     _, _, first, second = LF_FIGURES[name]
     if first is None:  # a compare directory: every horizon, the extreme ones animated
-        horizons = [(f"H = {h}", run_dir / f"trajectory_H{h}.csv") for h in (0, 4)]
-        return horizons, [("constant (H=0)", horizons[0][1]), ("adaptive (H=4)", horizons[1][1])]
+        horizons = [(f"H = {h}", run_dir / f"trajectory_H{h}.csv") for h in (0, 2, 4)]
+        return horizons, [("constant (H=0)", horizons[0][1]), ("adaptive (H=4)", horizons[2][1])]
     runs = [(first, run_dir / "trajectory_initial.csv"), (second, run_dir / "trajectory.csv")]
     return runs, runs
 
@@ -145,6 +145,17 @@ def test_generic_figures_are_the_trajectory(shipped_runs: dict, name: str) -> No
     if initial.is_file():
         runs = [("initial θ", initial), ("final θ", run_dir / "trajectory.csv")]
     fig.check_generic_barriers(run_dir, runs)
+
+
+def test_generic_barriers_of_a_compare_directory_are_every_horizon(shipped_runs: dict) -> None:
+    """A scenario without figures of its own, compared over horizons: barriers.png alone, one
+    colour per horizon (configs/acc.yaml has a reward, so --horizons runs)."""
+    run_dir = shipped_runs["acc_compare"]["dir"]
+    assert sorted(shipped_runs["acc_compare"]["drawn"]) == ["barriers.png"]
+    runs = [(f"H = {h}", run_dir / f"trajectory_H{h}.csv") for h in (0, 2)]
+    d = fig.check_generic_barriers(run_dir, runs)
+    top = fig.plot_axes(d)[0]
+    assert [ln["label"] for ln in top["lines"]][:2] == ["H = 0: headway", "H = 0: speed"]
 
 
 @pytest.mark.parametrize("name", ["lf_bounded", "acc_run", "di_run"])

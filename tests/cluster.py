@@ -14,6 +14,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from tests.paths import checkout_env
+
 DASK = str(Path(sys.executable).with_name("dask"))
 
 
@@ -24,7 +26,7 @@ def free_port() -> int:
 
 
 def _spawn(args: list[str], log: Path) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    env = checkout_env(PYTHONUNBUFFERED="1")  # the workers run this checkout's code
     return subprocess.Popen(
         args, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env, start_new_session=True
     )

@@ -1,7 +1,17 @@
-"""Paths of the repository, for tests."""
+"""Paths of the repository, and the environment of subprocesses that run its code, for tests."""
 
+import os
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 DOCS = ROOT / "docs"
+
+
+def checkout_env(*pythonpath: str | Path, **extra: str) -> dict[str, str]:
+    """The environment of a subprocess (``rfggd``, ``dask worker``) that must run this
+    checkout's code: an installed executable imports whichever checkout was installed (an
+    editable install of another worktree, say), so ROOT goes first on PYTHONPATH, then
+    ``pythonpath``; ``extra`` sets further variables."""
+    path = os.pathsep.join(str(p) for p in (ROOT, *pythonpath))
+    return {**os.environ, "PYTHONPATH": path, **extra}

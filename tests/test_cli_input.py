@@ -7,7 +7,6 @@ prints and what it leaves on disk (the numerics themselves are tested elsewhere)
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -30,6 +29,7 @@ from rfggd_cli.config import ExperimentConfig
 from rfggd_cli.errors import ConfigError, SolverError
 from rfggd_cli.scenarios import ScenarioSpec
 from rfggd_cli.scenarios.registry import register_scenario, unregister_scenario
+from tests.paths import checkout_env
 
 runner = CliRunner()
 
@@ -181,7 +181,7 @@ def test_debug_shows_the_exception(tmp_path: Path) -> None:
 
 FAST = ("--set", "adaptation.method=none")  # one closed-loop rollout, no adaptation
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
-CHECKOUT = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+CHECKOUT = checkout_env()  # subprocesses run this checkout's code, not the installed one's
 SLOW_SWEEP = """\
 scenario: leader_follower
 dt: 0.01
@@ -293,7 +293,7 @@ def test_sweep_resume_after_interrupt(tmp_path: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=CHECKOUT,  # this checkout's code, not the installed one's
+        env=CHECKOUT,
     )
     try:
         deadline = time.monotonic() + 120

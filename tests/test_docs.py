@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 import re
 import subprocess
 import sys
@@ -15,7 +14,7 @@ import pytest
 
 from rfggd_cli.config import load_config
 from rfggd_cli.experiment import run_experiment
-from tests.paths import DOCS, ROOT
+from tests.paths import DOCS, ROOT, checkout_env
 
 BLOCK = re.compile(r"```(\w+)\n(.*?)```", re.S)
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
@@ -42,7 +41,9 @@ def test_python_md_runs_block_by_block_and_prints_what_it_says(monkeypatch):
 def test_scenarios_md_yaml_system_validates_prints_the_documented_rows_and_runs(tmp_path):
     cart = tmp_path / "cart.yaml"
     cart.write_text(blocks("scenarios.md", "yaml")[0])
-    res = subprocess.run([RFGGD, "validate", str(cart)], capture_output=True, text=True)
+    res = subprocess.run(
+        [RFGGD, "validate", str(cart)], capture_output=True, text=True, env=checkout_env()
+    )
     assert res.returncode == 0, res.stderr
     derived = [line for line in res.stdout.splitlines() if line.startswith("#")]
     (documented,) = [b for b in blocks("scenarios.md", "text") if "derived QP rows" in b]
@@ -58,7 +59,7 @@ def test_scenarios_md_python_module_runs_from_a_yaml_reference(tmp_path):
     yaml_blocks = blocks("scenarios.md", "yaml")
     (reference,) = [b for b in yaml_blocks if "wall_robot:SCENARIO" in b]
     (tmp_path / "wall.yaml").write_text(reference)
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = checkout_env()
     res = subprocess.run(
         [RFGGD, "run", "wall.yaml", "--out", "run", "-q"],
         cwd=tmp_path, capture_output=True, text=True, env=env,

@@ -7,14 +7,13 @@ file of rfggd names either scenario.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 from rfggd_cli.artifacts import read_csv
-from tests.paths import ROOT
+from tests.paths import ROOT, checkout_env
 
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
 
@@ -37,8 +36,9 @@ def rfggd(
     *args: str | Path, cwd: Path = ROOT, env: dict | None = None
 ) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [RFGGD, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=300, env=env
-    )
+        [RFGGD, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=300,
+        env=checkout_env() if env is None else env,
+    )  # fmt: skip
 
 
 def test_a_scenario_defined_only_under_tests_runs_through_every_command(tmp_path: Path) -> None:
@@ -128,7 +128,7 @@ def test_an_installed_plugin_adds_a_scenario_through_its_entry_point(tmp_path: P
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: wall-plugin\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text("[rfggd.scenarios]\nwall = wall_plugin:SCENARIO\n")
-    env = {**os.environ, "PYTHONPATH": str(site)}
+    env = checkout_env(site)
     res = rfggd("scenarios", "-q", env=env, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "wall" in res.stdout.split()

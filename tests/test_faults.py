@@ -25,13 +25,10 @@ from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.car import car_scenario
 from rfggd_cli.sweep import _summary, run_sweep
-from tests.paths import ROOT
+from tests.paths import ROOT, checkout_env
 
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
-CHECKOUT = {
-    **os.environ,
-    "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
-}  # the environment of every subprocess: this checkout's rfggd_cli first
+CHECKOUT = checkout_env()  # the environment of every subprocess: this checkout's rfggd_cli
 # what a resumed sweep may do differently from an uninterrupted one
 RUN_DEPENDENT = ("wall_seconds", "computed_chunks", "resumed_chunks")
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from pydantic import ValidationError
 
 from rfggd_cli.config.messages import describe, kind
 from rfggd_cli.config.models import AxisSpec, ExperimentConfig
@@ -163,17 +164,20 @@ def parse_config(
 ) -> ExperimentConfig:
     """Validate a config mapping (after applying ``overrides``) into an ExperimentConfig.
 
-    Bad input raises ConfigError (exit code 2 in the CLI), one line per problem: ``key.path:
-    message`` for every problem of a key, an integer beyond the float range included, or
-    ``<source>: nested too deeply`` for a structure too deep to walk (recursive YAML aliases).
-    Those are the only causes. A validator that fails instead of reporting a problem (a
-    TypeError, ValueError, ArithmeticError, … raised by rfggd's validators or a scenario's) is
-    a bug, not bad input: its exception propagates (the CLI reports it on one line with its
-    type, exit code 1, and ``--debug`` shows the traceback), and the config fuzz tests
-    (``tests/test_config_fuzz.py``, ``tests/test_cli_input.py``) fail on it.
-    """
-    from pydantic import ValidationError
+    Bad input raises ConfigError (exit code 2 in the CLI), one line per problem, and only so:
 
+    * ``key.path: message`` for a key (an integer beyond the float range included);
+    * ``--set KEY=VALUE: message`` for an override that cannot be applied;
+    * ``<source>: message`` for the document as a whole: not a mapping, or nested too deeply
+      to walk (recursive YAML aliases).
+
+    A validator that fails instead of reporting a problem (a TypeError, ValueError,
+    ArithmeticError, … raised by rfggd's validators or a scenario's) is a bug, not bad input:
+    its exception propagates (a ValueError as a RuntimeError naming the validation error), the
+    CLI reports it on one line with its type, exit code 1, ``--debug`` shows the traceback, and
+    the config fuzz tests (``tests/test_config_fuzz.py``, ``tests/test_cli_input.py``) fail on
+    it.
+    """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: top level must be a mapping, got {kind(data)}")
     try:

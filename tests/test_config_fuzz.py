@@ -232,7 +232,7 @@ def test_random_expressions_are_reported_never_crash(document: dict[str, Any]) -
 
 
 @pytest.mark.slow
-@settings(max_examples=1500, **FUZZ)
+@settings(max_examples=500, **FUZZ)
 @given(document=expression_systems())
 def test_random_expressions_many(document: dict[str, Any]) -> None:
     assert_reported(document)

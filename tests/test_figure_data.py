@@ -59,6 +59,8 @@ HEATMAP_LABELS = {
     "car_sweep": ("a (1/s)", "b (1/s)"),
     "car_sweep_x0": ("car.x0 (m)",),
     "car_sweep_3d": ("a (1/s)", "b (1/s)"),
+    "car_system_sweep": ("a (1/s)", "b (1/s)"),
+    "lfs_sweep": ("alpha3 (1/s)", "alpha1 (1/s)"),
     "lf_sweep": ("adaptation.horizon (steps)", "alpha3 (1/s)"),
     "acc_sweep": ("alpha (1/s)", "k (1/s)"),
     "di_sweep": ("p1 (1/s)", "p2 (1/s)"),
@@ -78,7 +80,7 @@ def test_log_and_three_axis_sweeps_are_drawn_as_such(shipped_runs: dict) -> None
     assert three["title"].endswith("(at car.x0 = 0.3)")
 
 
-@pytest.mark.parametrize("name", ["car_run", "car_system_run", "acc_run"])
+@pytest.mark.parametrize("name", ["car_run", "car_system_run", "acc_run", "di_adapt"])
 def test_iterates_are_iterations_csv(shipped_runs: dict, name: str) -> None:
     fig.check_iterates(shipped_runs[name]["dir"])
     fig.check_tti(shipped_runs[name]["dir"])
@@ -136,7 +138,7 @@ def test_leader_follower_panels_and_animation_are_the_trajectories(
     fig.check_follow_gif(run_dir / gif, animated, m)
 
 
-@pytest.mark.parametrize("name", ["car_system_run", "lfs_run", "acc_run", "di_run"])
+@pytest.mark.parametrize("name", ["car_system_run", "lfs_run", "acc_run", "di_run", "di_adapt"])
 def test_generic_figures_are_the_trajectory(shipped_runs: dict, name: str) -> None:
     run_dir = shipped_runs[name]["dir"]
     fig.check_generic_trajectory(run_dir)
@@ -158,7 +160,7 @@ def test_generic_barriers_of_a_compare_directory_are_every_horizon(shipped_runs:
     assert [ln["label"] for ln in top["lines"]][:2] == ["H = 0: headway", "H = 0: speed"]
 
 
-@pytest.mark.parametrize("name", ["lf_bounded", "acc_run", "di_run"])
+@pytest.mark.parametrize("name", ["lf_bounded", "acc_run", "di_run", "di_adapt"])
 def test_bounds_figure_is_the_bound_rows(shipped_runs: dict, name: str) -> None:
     fig.check_bounds(shipped_runs[name]["dir"])
 

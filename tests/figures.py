@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from rfggd_cli.plots import drawn
@@ -844,6 +845,42 @@ def check_best_so_far(run_dir: Path) -> dict[str, Any]:
     return d
 
 
+# -- robustness.png -------------------------------------------------------------------------------
+
+
+def check_robustness(run_dir: Path) -> dict[str, Any]:
+    """robustness.png: per θ label of robustness.csv (initial, adapted, robust, in file order),
+    two empirical CDFs drawn as post-steps over t = k·dt, k = 0 … steps: the fraction of samples
+    whose QP was infeasible at a step ≤ k (left), and whose true barrier was negative at a step
+    ≤ k (right); the legend gives the value at the horizon in percent, which is one minus the
+    feasible (safe) fraction of metrics.json."""
+    d = drawn(run_dir / "robustness.png")
+    m = metrics(run_dir)
+    tab = table(run_dir / "robustness.csv")
+    steps, dt = int(m["max_steps"]), float(m["dt"])
+    k = np.arange(steps + 1)
+    left, right = titled(d, "QP infeasible within t"), titled(d, "unsafe (h < 0) within t")
+    for ax in (left, right):
+        assert ax["xlabel"] == "time t (s)" and ax["ylabel"] == "fraction of samples"
+        assert ax["ylim"] == (-0.02, 1.02)
+    labels = list(dict.fromkeys(tab["theta"]))
+    assert set(labels) == set(m["robustness"])
+    for i, label in enumerate(labels):
+        rows = [j for j, v in enumerate(tab["theta"]) if v == label]
+        T = [int(tab["time_to_infeasibility"][j]) for j in rows]
+        U = [int(tab["time_to_unsafe"][j]) for j in rows]
+        infeasible = [sum(1 for t in T if t <= kk and t < steps) / len(T) for kk in k]
+        unsafe = [sum(1 for u in U if u <= kk) / len(U) for kk in k]
+        summary = m["robustness"][label]
+        assert infeasible[-1] == pytest.approx(1 - summary["feasible_fraction"], abs=ATOL)
+        assert unsafe[-1] == pytest.approx(1 - summary["safe_fraction"], abs=ATOL)
+        for ax, key, frac in ((left, "infeasible", infeasible), (right, "unsafe", unsafe)):
+            line = labelled(ax, f"{label}: {100 * frac[-1]:.1f} % {key}")
+            assert_xy(line, k * dt, frac, exact=False)
+            assert line["drawstyle"] == "steps-post" and line["color"] == rgba(CYCLE[i])
+    return d
+
+
 # -- the runs of every shipped config -------------------------------------------------------------
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -886,6 +923,14 @@ RUNS: dict[str, tuple[str, str, tuple[str, ...]]] = {
                  "adaptation.iterations=2")),
     "di_sweep": ("sweep", "double_integrator.yaml", ("--set", "steps=200", "--set",
                  "sweep.axes.p1.num=3", "--set", "sweep.axes.p2.num=3")),
+    "acc_uncertain": ("run", "acc_uncertain.yaml", ("--set", "steps=400", "--set",
+                      "adaptation.iterations=3", "--set", "adaptation.starts=4", "--set",
+                      "adaptation.robust={samples: 3, iterations: 2, verify: 6}", "--set",
+                      "uncertainty.samples=24")),
+    "lf_uncertain": ("run", "leader_follower_uncertain.yaml", ("--set", "steps=60", "--set",
+                     "adaptation.iterations=2", "--set", "adaptation.starts=0", "--set",
+                     "adaptation.robust={samples: 2, iterations: 1, verify: 4, starts: 0}",
+                     "--set", "uncertainty.samples=12")),
 }  # fmt: skip
 FIGURE_SUFFIXES = (".png", ".gif")
 

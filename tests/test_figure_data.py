@@ -37,7 +37,7 @@ def test_every_shipped_config_and_figure_family_is_covered(shipped_runs: dict) -
     assert written == {
         "heatmap.png", "iterates.png", "tti_vs_iteration.png", "trajectory.png",
         "barriers.png", "bounds.png", "best_so_far.png", "leader_follower.png",
-        "compare_panels.png", "follow.gif", "compare_follow.gif",
+        "compare_panels.png", "follow.gif", "compare_follow.gif", "robustness.png",
     }  # fmt: skip
     # the generic figures are drawn for the scenarios without figures of their own
     for name in ("car_system_run", "lfs_run", "acc_run", "di_run"):
@@ -163,6 +163,11 @@ def test_generic_barriers_of_a_compare_directory_are_every_horizon(shipped_runs:
 @pytest.mark.parametrize("name", ["lf_bounded", "acc_run", "di_run", "di_adapt"])
 def test_bounds_figure_is_the_bound_rows(shipped_runs: dict, name: str) -> None:
     fig.check_bounds(shipped_runs[name]["dir"])
+
+
+@pytest.mark.parametrize("name", ["acc_uncertain", "lf_uncertain"])
+def test_robustness_figure_is_robustness_csv(shipped_runs: dict, name: str) -> None:
+    fig.check_robustness(shipped_runs[name]["dir"])
 
 
 def test_best_so_far_is_best_so_far_csv(shipped_runs: dict) -> None:

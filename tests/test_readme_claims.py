@@ -116,8 +116,8 @@ def test_h1_lookahead_reward_has_no_gradient() -> None:
     np.testing.assert_array_equal(run.theta_path, np.tile(scenario.theta0, (60, 1)))
     opt = rfggd_module.RFGGD(scenario, 1, adapt_settings(config))
     for k in (0, 30, 59):  # ... and its reward gradient is zero
-        t, x = scenario.t0 + k * scenario.dt, run.roll.x[k, 0]
-        cur = opt.differentiate(opt.evaluate(scenario.theta0, x0=x, t0=t)[0])
+        x = run.roll.x[k, 0]
+        cur = opt.differentiate(opt.evaluate(scenario.theta0, x0=x, k0=k)[0])
         assert cur.case == 1
         np.testing.assert_array_equal(cur.direction, np.zeros_like(cur.direction))
 
@@ -160,9 +160,9 @@ def test_online_trust_radius_never_drops_below_its_minimum(monkeypatch) -> None:
         calls[-1]["steps"].append((radius, out))
         return out
 
-    def adapt_once(opt: Any, theta: Any, x: Any, t: float, radius: float) -> Any:
+    def adapt_once(opt: Any, theta: Any, x: Any, k: int, radius: float, ahead: Any) -> Any:
         calls.append({"in": radius, "steps": []})
-        result = original_once(opt, theta, x, t, radius)
+        result = original_once(opt, theta, x, k, radius, ahead)
         calls[-1]["out"] = result[1]
         return result
 

@@ -91,8 +91,10 @@ class Problem:
         return self.remaining >= rollouts - 1e-9
 
     def evaluate(self, thetas: np.ndarray, **at: Any) -> list[Assessment]:
-        """Assess θ (K, n_θ) in one batched rollout (``at``: x0, t0 of a look-ahead); a batch
+        """Assess θ (K, n_θ) in one batched rollout (``at``: x0, k0 of a look-ahead); a batch
         that raises is re-run one by one and the failing candidates get the worst score."""
+        if not set(at) <= {"x0", "k0"}:  # a caller's bug, not a candidate's fault
+            raise TypeError(f"evaluate: unexpected options {sorted(set(at) - {'x0', 'k0'})}")
         thetas = np.clip(np.atleast_2d(np.asarray(thetas, dtype=float)), self.box[:, 0],
                          self.box[:, 1])  # fmt: skip
         before = self.used

@@ -158,7 +158,7 @@ class RFGGD:
     # -- evaluation, counted --------------------------------------------------------------
 
     def evaluate(self, thetas: np.ndarray, **at: object) -> list[Assessment]:
-        """Assessments of θ (K, n_θ) over the horizon, one batched rollout (``at``: x0, t0)."""
+        """Assessments of θ (K, n_θ) over the horizon, one batched rollout (``at``: x0, k0)."""
         return self.problem.evaluate(thetas, **at)
 
     def differentiate(self, a: Assessment) -> Assessment:

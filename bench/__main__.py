@@ -77,7 +77,7 @@ def bench_single_qp(rows):
         (
             "one CBF-CLF-QP fwd+bwd (median of 300)",
             t_ours,
-            "<= 0.3 ms",
+            f">= 30x cvxpylayers: {t_layer / t_ours:.0f}x",
             f"cvxpylayers {t_layer * 1e3:.2f} ms ({t_layer / t_ours:.0f}x); "
             f"cvxpy+Clarabel fwd only {t_plain * 1e3:.2f} ms ({t_plain / t_ours:.0f}x)",
         )
@@ -253,15 +253,10 @@ def bench_car_rfggd(rows):
     )
 
 
-def bench_leader_follower(rows, steps=1000, horizon=30):
-    import cvxpy as cp
-    import torch
-    from cvxpylayers.torch import CvxpyLayer
-
+def _leader_follower_online(steps: int, horizon: int):
     from rfggd_cli.config import parse_config
-    from rfggd_cli.experiment import run_experiment
 
-    cfg = parse_config(
+    return parse_config(
         {
             "scenario": "leader_follower",
             "dt": 0.01,
@@ -275,9 +270,19 @@ def bench_leader_follower(rows, steps=1000, horizon=30):
             },
         }
     )
-    t = time.perf_counter()
-    res = run_experiment(cfg)
-    t_ours = time.perf_counter() - t
+
+
+def bench_leader_follower(rows, steps=1000, horizons=(30, 10)):
+    """Online RFGGD on the leader-follower, 1000 steps of Δt = 0.01 s (10 s simulated), after a
+    short warm-up run (numba's cached kernels load once per process). Real-time factor =
+    simulated time / wall time (goals: ≥ 1 at H = 30, ≥ 3 at H = 10)."""
+    import cvxpy as cp
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    from rfggd_cli.experiment import run_experiment
+
+    run_experiment(_leader_follower_online(20, 5), companion=False)  # warm-up
     # reference step: a CvxpyLayer of the follower's QP built and solved with backward, as the
     # original code does at every look-ahead step; a run needs (2H + 1) such steps per control step
     P = np.diag([2.0, 2.0, 200.0])
@@ -293,19 +298,171 @@ def bench_leader_follower(rows, steps=1000, horizon=30):
         (zz,) = layer(Gt, torch.tensor(h[0]))
         zz.sum().backward()
     per_step = (time.perf_counter() - t0) / n_ref
-    t_ref = per_step * steps * (2 * horizon + 1)
-    m = res.metrics
+    for horizon in horizons:
+        cfg = _leader_follower_online(steps, horizon)
+        t = time.perf_counter()
+        res = run_experiment(cfg, companion=False)
+        t_ours = time.perf_counter() - t
+        t_ref = per_step * steps * (2 * horizon + 1)
+        m = res.metrics
+        factor = steps * cfg.dt / t_ours
+        rows.append(
+            (
+                f"leader-follower {steps} steps, H = {horizon} online "
+                f"(feasible {m['time_to_infeasibility']}/{steps}, reward mean "
+                f"{m['reward_mean']:.4f}, {m['reused_lookaheads']} look-aheads reused)",
+                t_ours,
+                f">= {1 if horizon >= 30 else 3}x real time: {factor:.2f}x",
+                f"cvxpylayers step {per_step * 1e3:.1f} ms -> {t_ref:.0f} s projected "
+                f"({t_ref / t_ours:.0f}x)",
+            )
+        )
+
+
+def _subprocess_seconds(args: list[str], repeats: int, cwd: str) -> float:
+    """Median wall time of a fresh process (what a user waits for)."""
+    import subprocess
+
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        subprocess.run(args, cwd=cwd, check=True, capture_output=True)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def bench_cli(rows):
+    """Whole processes: ``rfggd --help`` and ``rfggd run configs/car.yaml`` (imports, the run,
+    CSVs and figures), against the bare interpreter's start-up."""
+    import tempfile
+    from pathlib import Path
+
+    exe = str(Path(sys.executable).with_name("rfggd"))
+    root = str(Path(__file__).resolve().parents[1])
+    bare = _subprocess_seconds([sys.executable, "-c", "pass"], 5, root)
+    torch_import = _subprocess_seconds([sys.executable, "-c", "import torch"], 3, root)
+    t_help = _subprocess_seconds([exe, "--help"], 5, root)
     rows.append(
         (
-            f"leader-follower {steps} steps, H = {horizon} online "
-            f"(feasible {m['time_to_infeasibility']}/{steps}, reward mean "
-            f"{m['reward_mean']:.4f})",
-            t_ours,
-            "<= 20 s",
-            f"cvxpylayers step {per_step * 1e3:.1f} ms -> {t_ref:.0f} s projected "
-            f"({t_ref / t_ours:.0f}x)",
+            "rfggd --help, whole process (median of 5)",
+            t_help,
+            "<= 0.3 s",
+            f"python -c pass {bare * 1e3:.0f} ms ({t_help / bare:.1f}x); "
+            f"python -c 'import torch' alone {torch_import:.2f} s",
         )
     )
+    with tempfile.TemporaryDirectory() as tmp:
+        args = [exe, "run", "configs/car.yaml", "--out", f"{tmp}/run", "--overwrite", "-q"]
+        t_run = _subprocess_seconds(args, 5, root)
+    rows.append(
+        (
+            "rfggd run configs/car.yaml, whole process (median of 5)",
+            t_run,
+            "<= 1.5 s",
+            f"python -c pass {bare * 1e3:.0f} ms; python -c 'import torch' alone "
+            f"{torch_import:.2f} s (not imported)",
+        )
+    )
+
+
+def bench_sweep_command(rows, n=100):
+    """``rfggd sweep`` of the car, n x n x 150 steps: the cell computation the command reports
+    in metrics.json (compute_seconds, a fresh process: numba's kernels load on the first chunk)
+    against run_sweep of the same grid in this process (warm, no directory)."""
+    import json
+    import tempfile
+    from pathlib import Path
+
+    from rfggd_cli.config import load_config
+    from rfggd_cli.sweep import run_sweep
+
+    root = Path(__file__).resolve().parents[1]
+    axes = [f"sweep.axes.a.num={n}", f"sweep.axes.b.num={n}"]
+    cfg = load_config(root / "configs" / "car.yaml", axes)
+    t_in = _median_time(lambda: run_sweep(cfg), 3)
+    exe = str(Path(sys.executable).with_name("rfggd"))
+    computes, walls = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(3):
+            args = [exe, "sweep", "configs/car.yaml", "--set", axes[0], "--set", axes[1],
+                    "--out", f"{tmp}/sweep", "--overwrite", "-q"]  # fmt: skip
+            whole = _subprocess_seconds(args, 1, str(root))
+            m = json.loads(Path(tmp, "sweep", "metrics.json").read_text())
+            computes.append(m["compute_seconds"])
+            walls.append((m["wall_seconds"], whole))
+    t_cmd = statistics.median(computes)
+    wall, whole = sorted(walls)[1]
+    rows.append(
+        (
+            f"rfggd sweep car {n}x{n}x150: compute in metrics.json (median of 3)",
+            t_cmd,
+            f"<= 1.3x in-process: {t_cmd / t_in:.2f}x",
+            f"run_sweep in this process {t_in:.3f} s; the command's wall_seconds "
+            f"{wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s",
+        )
+    )
+
+
+def bench_cluster(rows, cells=(400, 2000)):
+    """The local Dask cluster: start-up (LocalCluster of 2 worker processes and a Client, until
+    both workers ran a task that imports the sweep module), and a leader-follower 4-D grid of
+    1000 steps per cell in-process against ``--workers 2`` (run_sweep both ways, this process;
+    the cluster time includes its start-up and shutdown)."""
+    from rfggd_cli.cluster import run_tasks
+    from rfggd_cli.config import parse_config
+    from rfggd_cli.sweep import run_sweep
+
+    t = time.perf_counter()
+    run_tasks(_import_sweep, {0: (), 1: ()}, lambda key, value: None, workers=2)
+    t_start = time.perf_counter() - t
+    rows.append(
+        (
+            "local cluster, 2 workers: start, first tasks, shutdown",
+            t_start,
+            "<= 1.5 s",
+            "(run_tasks of two tasks importing rfggd_cli.sweep)",
+        )
+    )
+    for n in cells:
+        k_values = np.linspace(0.0, 1.0, 10 if n >= 1000 else 4).tolist()
+        a3 = np.geomspace(0.05, 2.0, n // (len(k_values) * 10)).tolist()
+        data = {
+            "scenario": "leader_follower",
+            "dt": 0.01,
+            "steps": 1000,
+            "sweep": {
+                "axes": {
+                    "k": {"values": k_values},
+                    "alpha1": {"values": np.geomspace(0.05, 2.0, 5).tolist()},
+                    "alpha2": {"values": [0.1, 0.15]},
+                    "alpha3": {"values": a3},
+                },
+                "chunk_size": 250,
+            },
+        }
+        cfg = parse_config(data)
+        total = cfg.sweep.n_cells()
+        t = time.perf_counter()
+        a = run_sweep(cfg)
+        t_in = time.perf_counter() - t
+        t = time.perf_counter()
+        b = run_sweep(cfg, workers=2)
+        t_dask = time.perf_counter() - t
+        assert a.rows == b.rows  # the same heatmap either way
+        rows.append(
+            (
+                f"leader-follower sweep {total} cells x 1000 steps, --workers 2",
+                t_dask,
+                f"beats in-process: {t_in / t_dask:.2f}x",
+                f"in-process {t_in:.2f} s",
+            )
+        )
+
+
+def _import_sweep() -> int:
+    import rfggd_cli.sweep  # noqa: F401
+
+    return 0
 
 
 def bench_expression_systems(rows):
@@ -353,6 +510,9 @@ BENCHES = {
     "rfggd": bench_car_rfggd,
     "leader_follower": bench_leader_follower,
     "expressions": bench_expression_systems,
+    "cli": bench_cli,
+    "sweep_command": bench_sweep_command,
+    "cluster": bench_cluster,
 }
 
 
@@ -365,10 +525,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"running {name} ...", file=sys.stderr, flush=True)
         BENCHES[name](rows)
     width = max(len(r[0]) for r in rows)
-    print(f"{'benchmark':<{width}}  {'rfggd':>10}  {'target':<22}  reference (same process)")
+    head = f"{'benchmark':<{width}}  {'rfggd':>10}  {'target (measured)':<30}"
+    print(f"{head}  reference (same process)")
     for name, t, target, ref in rows:
         shown = f"{t * 1e3:.3f} ms" if t < 1 else f"{t:.3f} s"
-        print(f"{name:<{width}}  {shown:>10}  {target:<22}  {ref}")
+        print(f"{name:<{width}}  {shown:>10}  {target:<30}  {ref}")
     return 0
 
 

@@ -75,7 +75,8 @@ class SweepResult:
             f"{m['feasible_cells']} feasible for all {m['max_steps']} steps; "
             f"time to infeasibility {m['min_time_to_infeasibility']}..."
             f"{m['max_time_to_infeasibility']} steps",
-            f"wall time: {m['wall_seconds']:.3f} s ({m['computed_chunks']} chunks computed, "
+            f"wall time: {m['wall_seconds']:.3f} s, of which computing the cells "
+            f"{m['compute_seconds']:.3f} s ({m['computed_chunks']} chunks computed, "
             f"{m['resumed_chunks']} resumed)",
         ]
 
@@ -299,6 +300,7 @@ def run_sweep(
             on_chunk(i)
 
     data = config_to_dict(config) if (scheduler or workers) else None
+    computing = time.perf_counter()
     with progress_bar(progress, "sweep chunks", total=len(parts)) as bar:
         bar.advance(resumed)
         chunks.compute_chunks(
@@ -310,10 +312,15 @@ def run_sweep(
             scheduler=scheduler,
             workers=workers,
         )
+    computed = time.perf_counter()
     rows = [r for i in range(len(parts)) for r in done[i]]
     result = SweepResult(_metrics(config, columns, rows), columns, rows, out_dir)
     result.metrics.update(
-        computed_chunks=len(todo), resumed_chunks=resumed, chunk_size=cs, chunks=len(parts)
+        computed_chunks=len(todo),
+        resumed_chunks=resumed,
+        chunk_size=cs,
+        chunks=len(parts),
+        compute_seconds=computed - computing,
     )
     if out_dir is not None:
         write_text_atomic(out_dir / "heatmap.csv", header + chunks.lines(rows))

@@ -30,7 +30,7 @@ from tests.paths import ROOT, checkout_env
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
 CHECKOUT = checkout_env()  # the environment of every subprocess: this checkout's rfggd_cli
 # what a resumed sweep may do differently from an uninterrupted one
-RUN_DEPENDENT = ("wall_seconds", "computed_chunks", "resumed_chunks")
+RUN_DEPENDENT = ("wall_seconds", "compute_seconds", "computed_chunks", "resumed_chunks")
 
 SLOW_SWEEP = {
     "scenario": "leader_follower",

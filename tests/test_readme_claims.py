@@ -212,6 +212,7 @@ def check_repeated(shipped_runs: dict, name: str, tmp_path: Path) -> None:
             fig.assert_same_drawing(drawn(again / file), shipped_runs[name]["drawn"][file])
     m1, m2 = (json.loads((d / "metrics.json").read_text()) for d in (first, again))
     assert m1.pop("wall_seconds") > 0 and m2.pop("wall_seconds") > 0
+    assert m1.pop("compute_seconds", 1.0) > 0 and m2.pop("compute_seconds", 1.0) > 0  # sweeps
     assert m1 == m2
     assert math.isfinite(m2["time_to_infeasibility"])
 

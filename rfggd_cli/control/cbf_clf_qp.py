@@ -88,6 +88,9 @@ class CBFCLFQP:
     param_names: tuple[str, ...] = field(default=())
     margin: float = 0.0  # ε in every CBF row (module docstring)
     margin_param: str | None = None  # the θ entry that is ε, when adaptation tunes it
+    # compiled(ctrl, t, x, θ) -> (G, h_G, f, g) or None: a scenario's compiled step_data for
+    # real float64 arrays, equal to the bit to the generic code (None: use the generic code)
+    compiled: Callable[..., Any] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         names = [c.param for c in self.certificates]
@@ -157,6 +160,10 @@ class CBFCLFQP:
     def step_data(self, t: Any, x: Any, theta: Any) -> tuple[Any, Any, Any, Any]:
         """(G, h_G, f, g) at (t, x): the constraints and the drift f (B, n_x) and input matrix
         g (B, n_x, n_u) they were built from (a rollout steps with the same f and g)."""
+        if self.compiled is not None:
+            out = self.compiled(self, t, x, theta)
+            if out is not None:
+                return out
         xp = namespace(x)
         f = self.dynamics.f(t, x)
         g = self.dynamics.g(t, x)

@@ -143,6 +143,9 @@ def draw_heatmap_mesh(
         vmax=max(top, 1.0),
         shading="flat",
     )
+    # clipped to the axes, so it cannot widen the layout; measuring every cell (log axes
+    # transform each one) would cost more than the rest of the figure
+    mesh.set_in_layout(False)
     for log, ticks, set_scale, set_ticks, coords in (
         (x_log, x_ticks, ax.set_xscale, ax.set_xticks, xs),
         (y_log, y_ticks, ax.set_yscale, ax.set_yticks, ys),

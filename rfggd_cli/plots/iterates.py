@@ -190,8 +190,25 @@ def plot_iterates(
             ylabel=axis_label(names[1]),
             title=title or "RFGGD iterates",
         )
-        ax.legend(loc="best")
+        ax.legend(loc=_clear_corner(ax, points))
     return out
+
+
+CORNERS = ("upper right", "upper left", "lower left", "lower right")  # preference on a tie
+
+
+def _clear_corner(ax: Axes, points: np.ndarray) -> str:
+    """The legend corner holding the fewest iterates and candidates (points (n, 2) in data
+    units; their quadrant of the axes, as drawn). Matplotlib's ``loc="best"`` would measure
+    the background map too (every one of its cells, twice per draw), which it never hides."""
+    points = points[np.isfinite(points).all(axis=1)]
+    at = ax.transAxes.inverted().transform(ax.transData.transform(points)) if len(points) else []
+    right, upper = (np.asarray(at).reshape(-1, 2) > 0.5).T
+    counts = [
+        int(np.sum(upper & right)), int(np.sum(upper & ~right)),
+        int(np.sum(~upper & ~right)), int(np.sum(~upper & right)),
+    ]  # fmt: skip
+    return CORNERS[int(np.argmin(counts))]
 
 
 def plot_tti_vs_iteration(

@@ -44,7 +44,20 @@ def warm_up() -> float:
         A = np.ones((3, m, 2))
         b = np.zeros((3, m))
         batch.solve_batch(P, q, G, h, A, b, backend="clarabel")
+    _warm_up_scenario_kernels()
     return time.perf_counter() - start
+
+
+def _warm_up_scenario_kernels() -> None:
+    """The compiled rows of the scenarios that have them (the leader-follower), with and
+    without bound rows."""
+    from rfggd_cli.scenarios import leader_follower_kernel
+    from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
+
+    for bounds in ({}, {"v": (-4.0, 4.0)}):
+        sc = leader_follower_scenario(input_bounds=bounds)
+        x, theta = np.tile(sc.x0, (2, 1)), np.tile(sc.theta0, (2, 1))
+        leader_follower_kernel.step_data(sc.controller, 0.0, x, theta)
 
 
 if __name__ == "__main__":

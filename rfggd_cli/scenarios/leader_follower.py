@@ -37,6 +37,7 @@ from rfggd_cli.control.certificates import (
     SmoothMinReward,
 )
 from rfggd_cli.control.dynamics import UnicycleWithLeader
+from rfggd_cli.scenarios import leader_follower_kernel
 from rfggd_cli.scenarios.base import Scenario, make_scenario, rate_bounds
 from rfggd_cli.scenarios.spec import Figure, ScenarioSpec
 
@@ -97,6 +98,7 @@ def build(config: Any) -> Scenario:
         slack_weights=(block.slack_weight,),
         bounds=bound_rows(dyn.input_names, dict(config.controller.input_bounds)),
         param_names=tuple(PARAMS),
+        compiled=leader_follower_kernel.step_data,
     )
     x0 = np.array([*block.follower_start, *block.leader_start], dtype=float)
     return Scenario(

@@ -467,7 +467,9 @@ def _import_sweep() -> int:
 
 def bench_expression_systems(rows):
     """Rollouts of the expression-defined car and leader-follower against the hand-written
-    scenarios, the same batch in the same process (DESIGN.md goal: within 2x)."""
+    scenarios' generic code, the same batch in the same process (goal: within 2x); the
+    hand-written leader-follower's compiled rows (leader_follower_kernel) are shown too."""
+    import dataclasses
     from pathlib import Path
 
     from rfggd_cli.config import load_config
@@ -487,14 +489,19 @@ def bench_expression_systems(rows):
         thetas_b = b.theta0 * rng.uniform(0.5, 1.5, size=(batch, b.theta0.size))
         order = [list(b.param_names).index(n) for n in w.param_names]
         thetas_w = thetas_b[:, order]
-        t_b = _median_time(lambda b=b, th=thetas_b, n=steps: rollout(b, th, n, record=False), 5)
+        plain = dataclasses.replace(b, controller=dataclasses.replace(b.controller, compiled=None))
+        t_b = _median_time(lambda b=plain, th=thetas_b, n=steps: rollout(b, th, n, record=False), 5)
         t_w = _median_time(lambda w=w, th=thetas_w, n=steps: rollout(w, th, n, record=False), 5)
+        compiled = ""
+        if b.controller.compiled is not None:
+            t_c = _median_time(lambda b=b, th=thetas_b, n=steps: rollout(b, th, n, record=False), 5)
+            compiled = f"; its compiled rows {t_c * 1e3:.1f} ms"
         rows.append(
             (
                 f"{label} as expressions: rollout of {batch} x {steps} steps",
                 t_w,
-                "<= 2x hand-written",
-                f"hand-written scenario {t_b * 1e3:.1f} ms ({t_w / t_b:.2f}x)",
+                f"<= 2x hand-written: {t_w / t_b:.2f}x",
+                f"hand-written scenario, generic code {t_b * 1e3:.1f} ms{compiled}",
             )
         )
 

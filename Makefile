@@ -54,6 +54,7 @@ reproduce: $(STAMP)
 	$(BIN)/python -m bench.reproduce
 	$(BIN)/python -m bench.actuators
 	$(BIN)/python -m bench.robustness
+	$(BIN)/python -m bench.methods
 
 clean:
 	rm -rf $(VENV) .pytest_cache

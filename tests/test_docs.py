@@ -36,6 +36,7 @@ def test_python_md_runs_block_by_block_and_prints_what_it_says(monkeypatch):
     assert "[500 121]" in out and "121 (6, 3)" in out
     assert "optimal [0.5, 0.5]" in out
     assert "car.c: must be < 1" in out
+    assert "constant 0 91 1.0\nrandom 0 142 30.0\nrandom 1 142 30.0\nrfggd 0 142 12.0\n" in out
 
 
 def test_scenarios_md_yaml_system_validates_prints_the_documented_rows_and_runs(tmp_path):

@@ -48,6 +48,9 @@ controller:
     - -0.3*M*g
     - 0.3*M*g
   backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
 adaptation:
   method: rfggd
   mode: offline

@@ -11,6 +11,9 @@ controller:
     b: 1.0
   input_bounds: {}
   backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
 adaptation:
   method: rfggd
   mode: offline

@@ -64,6 +64,9 @@ controller:
     - -1.0
     - 1.0
   backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
 adaptation:
   method: rfggd
   mode: offline

@@ -32,6 +32,9 @@ controller:
     - -4.0
     - 4.0
   backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
 adaptation:
   method: rfggd
   mode: offline

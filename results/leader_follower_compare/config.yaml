@@ -26,6 +26,9 @@ controller:
     alpha3: 0.15
   input_bounds: {}
   backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
 adaptation:
   method: rfggd
   mode: online

@@ -72,6 +72,9 @@ controller:
     k: 0.1
   input_bounds: {}
   backend: fast
+  margin: 0.0
+  tune_margin: false
+  margin_max: 1.0
 adaptation:
   method: none
   mode: online

@@ -50,6 +50,27 @@ def assert_reported(document: Any, overrides: list[str] | tuple[str, ...] = ()) 
     return []
 
 
+@pytest.mark.parametrize(
+    ("config", "where", "key", "expected"),
+    [
+        ("leader_follower", ("sweep",), "\n", "sweep.'\\n': unknown key"),
+        ("acc", ("system", "barriers", 0), "\t x", "system.barriers.0.'\\t x': unknown key"),
+        ("car", ("car",), "", "car.'': unknown key"),
+        ("car", ("car",), "x00", "car.x00: unknown key (did you mean `x0`?)"),
+    ],
+)
+def test_unknown_keys_that_are_not_plain_text_are_quoted_on_one_line(
+    config: str, where: tuple, key: str, expected: str
+) -> None:
+    """Found by the slow fuzz: a key with a newline made a two-line problem."""
+    document = copy.deepcopy(SHIPPED[config])
+    node = document
+    for step in where:
+        node = node[step]
+    node[key] = None
+    assert expected in assert_reported(document)
+
+
 # -- hostile values in the shipped configs ---------------------------------------------------
 
 HOSTILE = (

@@ -140,6 +140,16 @@ def _message(root: type[BaseModel], error: Mapping[str, Any]) -> str:
     return f"{_EXPECTED.get(code, msg)}, got {describe(value)}"
 
 
+def key_text(key: Any) -> str:
+    """A key of the user's YAML as it appears in a ``key.path``: as written when it is plain
+    printable text, else quoted with escapes (``'\\n'``), so that every problem stays on one
+    line and names the key exactly."""
+    text = str(key)
+    if text and text.isprintable() and text.strip() == text:
+        return text
+    return repr(text)
+
+
 def validation_problems(
     exc: ValidationError, *, root: type[BaseModel] | None = None, prefix: str = ""
 ) -> list[str]:
@@ -158,11 +168,11 @@ def validation_problems(
         message = _message(root, error)
         if error["type"] == "missing" and loc and isinstance(loc[-1], int):
             loc, message = loc[:-1], f"too few items, got {describe(error.get('input'))}"
-        path = ".".join(str(key) for key in [*([prefix] if prefix else []), *loc])
+        path = ".".join(key_text(key) for key in [*([prefix] if prefix else []), *loc])
         line = f"{path or '<top level>'}: {message}"
         if line not in lines:
             lines.append(line)
     return lines
 
 
-__all__ = ["describe", "kind", "known_keys", "suggest", "validation_problems"]
+__all__ = ["describe", "key_text", "kind", "known_keys", "suggest", "validation_problems"]

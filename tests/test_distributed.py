@@ -92,3 +92,34 @@ def test_killed_worker_mid_sweep_still_completes_identically(tmp_path):
     assert res.metrics["computed_chunks"] == 8
     a = (tmp_path / "ref" / "heatmap.csv").read_bytes()
     assert a == (tmp_path / "killed" / "heatmap.csv").read_bytes()
+
+
+def test_method_comparison_on_workers_and_a_scheduler_matches_in_process(tmp_path):
+    """rfggd compare --methods runs each (method, seed) as a Dask task: the same compare.csv
+    (wall seconds aside), best_so_far.csv and table as in-process, on local workers and on an
+    existing scheduler."""
+    from rfggd_cli.compare import run_compare
+    from rfggd_cli.config import load_config
+    from tests.figures import table
+    from tests.paths import CONFIGS
+
+    config = load_config(CONFIGS / "car.yaml")
+    options = {"methods": ["constant", "random", "cmaes", "rfggd"], "budget": 25, "seeds": 3,
+               "sensitivity_cost": 1.0}  # fmt: skip
+    runs = {"inproc": {}, "workers": {"workers": 2}}
+    with dask_cluster(tmp_path) as (addr, _):
+        runs["scheduler"] = {"scheduler": addr}
+        for name, where in runs.items():
+            run_compare(config, out_dir=tmp_path / name, **options, **where)
+    reference = table(tmp_path / "inproc" / "compare.csv")
+    assert len(reference["method"]) == 1 + 3 + 3 + 1
+    for name in ("workers", "scheduler"):
+        other = table(tmp_path / name / "compare.csv")
+        assert set(other) == set(reference)
+        for column in reference:
+            if column != "wall_seconds":
+                assert other[column] == reference[column], (name, column)
+        for artifact in ("best_so_far.csv",):
+            assert (tmp_path / name / artifact).read_bytes() == (
+                tmp_path / "inproc" / artifact
+            ).read_bytes(), (name, artifact)

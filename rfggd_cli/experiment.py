@@ -94,8 +94,27 @@ class RunResult:
             lines.append(f"{state} {m['max_steps']} steps; params {_fmt(m['params'])}")
         if m.get("reward_mean") is not None:
             lines.append(f"reward: sum {m['reward_sum']:.4g}, mean {m['reward_mean']:.4g}")
+        lines += _robustness_lines(m)
         lines.append(f"wall time: {m['wall_seconds']:.3f} s")
         return lines
+
+
+def _robustness_lines(metrics: dict[str, Any]) -> list[str]:
+    """One line per θ of metrics["robustness"] (a run with an uncertainty block)."""
+    out = []
+    where = metrics.get("robustness_workers")
+    for label, s in (metrics.get("robustness") or {}).items():
+        out.append(
+            f"on {s['samples']} samples of the true system{'' if out else where_text(where)}: "
+            f"{label} θ feasible {100 * s['feasible_fraction']:.1f} %, safe "
+            f"{100 * s['safe_fraction']:.1f} %; 5 % quantiles: infeasible at "
+            f"{s['time_to_infeasibility_q05']:g}, unsafe at {s['time_to_unsafe_q05']:g} steps"
+        )
+    return out
+
+
+def where_text(workers: int | None) -> str:
+    return f" (on a local Dask cluster of {workers} workers)" if workers else ""
 
 
 def _limiting(metrics: dict[str, Any]) -> str:
@@ -225,6 +244,8 @@ def run_experiment(
         if config.uncertainty is not None:
             found = run_robustness(config, labelled, workers=workers, scheduler=scheduler)
             metrics["robustness"] = found.summary
+            if found.auto_workers:
+                metrics["robustness_workers"] = found.auto_workers
         metrics["wall_seconds"] = time.perf_counter() - start
         return result
     out_dir = Path(out_dir)
@@ -256,6 +277,8 @@ def run_experiment(
         metrics["robustness"] = found.summary
         metrics["robustness_chunks"] = {"computed": found.computed_chunks,
                                         "resumed": found.resumed_chunks}  # fmt: skip
+        if found.auto_workers:
+            metrics["robustness_workers"] = found.auto_workers
         result.files.append(out_dir / "robustness.csv")
     result.files += finish_directory(out_dir, metrics, start)
     return result

@@ -25,6 +25,7 @@ the quantiles of both times (censored at the horizon).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -171,6 +172,25 @@ class Robustness:
     summary: dict[str, dict[str, Any]]
     computed_chunks: int
     resumed_chunks: int
+    auto_workers: int | None = None  # the local cluster started because the work was large
+
+
+AUTO_DASK_SAMPLE_STEPS = 4_000_000  # closed-loop steps (samples × θs × steps) from which an
+# evaluation without --workers/--scheduler starts a local Dask cluster itself: measured on 2
+# cores, a cluster's start-up and each worker's imports cost ~2 s, repaid from ~2e6 steps of
+# the leader-follower (`make bench`: 1.17x at 2000 cells x 1000 steps)
+
+
+def auto_workers(config: ExperimentConfig, n_thetas: int, n_chunks: int) -> int | None:
+    """The local cluster size for a large Monte Carlo evaluation (``uncertainty.auto_workers``
+    and at least AUTO_DASK_SAMPLE_STEPS closed-loop steps over at least two chunks, on a
+    machine with several cores), else None (in-process)."""
+    u = config.uncertainty
+    cores = os.cpu_count() or 1
+    work = u.samples * n_thetas * config.steps
+    if not u.auto_workers or work < AUTO_DASK_SAMPLE_STEPS or n_chunks < 2 or cores < 2:
+        return None
+    return min(cores, n_chunks)
 
 
 def run_robustness(
@@ -184,8 +204,10 @@ def run_robustness(
     progress: bool = False,
 ) -> Robustness:
     """Evaluate every labelled θ on ``uncertainty.samples`` samples, in chunks of
-    ``uncertainty.chunk_size`` (in-process, or on Dask with ``workers``/``scheduler``); chunk files
-    in ``out_dir/robustness_chunks`` (resumed with ``resume`` when the plan matches)."""
+    ``uncertainty.chunk_size`` (in-process, or on Dask with ``workers``/``scheduler``, or on a
+    local cluster started here when the work is large: :func:`auto_workers`); chunk files in
+    ``out_dir/robustness_chunks`` (resumed with ``resume`` when the plan matches). The rows are
+    the same on every path."""
     u = config.uncertainty
     if u is None:
         raise ConfigError("uncertainty: the config has no uncertainty block")
@@ -210,6 +232,9 @@ def run_robustness(
         chunks.write_plan(store, plan)
     resumed = len(done)
     todo = [i for i in range(len(parts)) if i not in done]
+    started = None
+    if workers is None and scheduler is None:
+        workers = started = auto_workers(config, len(plain), len(todo))
     with progress_bar(progress, "Monte Carlo chunks", total=len(parts)) as bar:
         bar.advance(resumed)
 
@@ -231,7 +256,8 @@ def run_robustness(
     rows = [r for i in range(len(parts)) for r in done[i]]
     if out_dir is not None:
         write_text_atomic(Path(out_dir) / "robustness.csv", header + chunks.lines(rows))
-    return Robustness(cols, rows, summarise(cols, rows, config.steps), len(todo), resumed)
+    summary = summarise(cols, rows, config.steps)
+    return Robustness(cols, rows, summary, len(todo), resumed, started)
 
 
 def summarise(cols: list[str], rows: list[list[str]], steps: int) -> dict[str, dict[str, Any]]:
@@ -271,8 +297,10 @@ def robust_score(keys: Sequence[tuple], objective: str, q: float) -> int:
 Truth = Callable[[np.ndarray], Scenario]
 
 __all__ = [
+    "AUTO_DASK_SAMPLE_STEPS",
     "Robustness",
     "Samples",
+    "auto_workers",
     "columns",
     "draw",
     "evaluate",

@@ -8,6 +8,7 @@ step 1 when the true front vehicle is slower, and safe when it is faster.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,13 @@ from rfggd_cli.experiment import adapt_settings
 from rfggd_cli.plots.robustness import failure_cdfs
 from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import build_scenario
-from rfggd_cli.uncertainty import draw, rollout_samples, run_robustness, truth_of
+from rfggd_cli.uncertainty import (
+    auto_workers,
+    draw,
+    rollout_samples,
+    run_robustness,
+    truth_of,
+)
 from tests.paths import CONFIGS
 
 runner = CliRunner()
@@ -221,6 +228,71 @@ def test_dask_workers_give_the_in_process_bytes(tmp_path):
     assert found.computed_chunks == 4
     local = (tmp_path / "local" / "robustness.csv").read_bytes()
     assert (tmp_path / "dask" / "robustness.csv").read_bytes() == local
+
+
+@pytest.mark.slow
+def test_a_large_evaluation_starts_a_local_cluster_itself_with_the_same_bytes(
+    tmp_path, monkeypatch
+):
+    """Above AUTO_DASK_SAMPLE_STEPS (lowered here: 2 θ × 24 samples × 400 steps = 19 200), an
+    evaluation without --workers/--scheduler runs on a local cluster, rows unchanged, and
+    the run says where it ran."""
+    import rfggd_cli.uncertainty as unc
+
+    config = parse_config(config_to_dict(mc_config(chunk_size=6)))
+    local = run_robustness(config, THETAS, out_dir=tmp_path / "local")
+    assert local.auto_workers is None  # 19 200 steps: far below the real threshold
+    monkeypatch.setattr(unc, "AUTO_DASK_SAMPLE_STEPS", 19_200)
+    found = run_robustness(config, THETAS, out_dir=tmp_path / "auto")
+    assert found.auto_workers == min(os.cpu_count() or 1, 4) and found.computed_chunks == 4
+    assert (tmp_path / "auto" / "robustness.csv").read_bytes() == (
+        tmp_path / "local" / "robustness.csv"
+    ).read_bytes()
+
+
+def test_when_an_evaluation_is_large_enough_for_a_local_cluster(monkeypatch):
+    """auto_workers: at least AUTO_DASK_SAMPLE_STEPS closed-loop steps (samples × θs × steps)
+    over at least two chunks, several cores, and ``uncertainty.auto_workers`` not false."""
+    import rfggd_cli.uncertainty as unc
+
+    monkeypatch.setattr(unc.os, "cpu_count", lambda: 2)
+
+    def sized(samples: int):
+        return acc(steps=400, mismatch={"M": [1500, 1800]}, samples=samples)
+
+    big = sized(10_000)  # 10 000 samples × 400 steps = 4e6 per θ
+    assert unc.AUTO_DASK_SAMPLE_STEPS == 4_000_000
+    assert auto_workers(big, 1, 40) == 2
+    assert auto_workers(sized(9_999), 1, 40) is None  # 3 999 600 steps
+    assert auto_workers(sized(5_000), 2, 20) == 2  # two θs: 4e6
+    assert auto_workers(big, 1, 1) is None  # one chunk: nothing to share
+    data = config_to_dict(big)
+    data["uncertainty"]["auto_workers"] = False
+    assert auto_workers(parse_config(data), 1, 40) is None
+    monkeypatch.setattr(unc.os, "cpu_count", lambda: 1)
+    assert auto_workers(big, 1, 40) is None
+
+
+def test_run_prints_the_robustness_of_every_theta(tmp_path):
+    text = (CONFIGS / "acc.yaml").read_text().replace("steps: 1000", "steps: 400")
+    text = text.replace("params: {alpha: 1.0, k: 5.0}", "params: {alpha: 5.0, k: 5.0}")
+    text = text.replace(
+        "adaptation: {method: rfggd, iterations: 20, starts: 16}", "adaptation: {method: none}"
+    )
+    text += "uncertainty: {mismatch: {M: [1500, 1800]}, samples: 10}\n"
+    path = tmp_path / "acc.yaml"
+    path.write_text(text)
+    out = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "run")])
+    assert out.exit_code == 0, out.output
+    summary = json.loads((tmp_path / "run" / "metrics.json").read_text())["robustness"]
+    s = summary["initial"]
+    line = (
+        f"on 10 samples of the true system: initial θ feasible {100 * s['feasible_fraction']:.1f}"
+        f" %, safe {100 * s['safe_fraction']:.1f} %; 5 % quantiles: infeasible at "
+        f"{s['time_to_infeasibility_q05']:g}, unsafe at {s['time_to_unsafe_q05']:g} steps"
+    )
+    assert line in out.output.splitlines()
+    assert s["feasible_fraction"] == 0.0 and 250 < s["time_to_infeasibility_q05"] < 350
 
 
 # -------------------------------------------------------------------------------------------

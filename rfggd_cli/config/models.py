@@ -280,7 +280,8 @@ class UncertaintyConfig(ConfigModel):
     drawn uniformly in [lo, hi], additive Gaussian noise of standard deviation σ on ẋ of the
     ``disturbance`` states at every step, and the initial state drawn uniformly in the ``x0``
     ranges (absolute values); ``samples`` samples, seeded by ``seed``; batched ``chunk_size``
-    samples at a time (chunks also run on Dask)."""
+    samples at a time (chunks also run on Dask: with --workers/--scheduler, and on a local
+    cluster started by itself for large evaluations unless ``auto_workers`` is false)."""
 
     mismatch: dict[str, Range] = Field(default_factory=dict)
     disturbance: dict[str, NonNegFloat] = Field(default_factory=dict)
@@ -288,6 +289,7 @@ class UncertaintyConfig(ConfigModel):
     samples: PositiveInt = 1000
     seed: NonNegInt = 0
     chunk_size: PositiveInt = 250
+    auto_workers: bool = True
 
 
 class RobustConfig(ConfigModel):

@@ -90,3 +90,4 @@ uncertainty:
   samples: 1000
   seed: 0
   chunk_size: 250
+  auto_workers: true

@@ -32,11 +32,14 @@ CHECKOUT = checkout_env()  # the environment of every subprocess: this checkout'
 # what a resumed sweep may do differently from an uninterrupted one
 RUN_DEPENDENT = ("wall_seconds", "compute_seconds", "computed_chunks", "resumed_chunks")
 
+# six chunks of about 2 s each (online H = 5, 1000 steps): after the first chunk is on disk a
+# signal has seconds to arrive before the sweep could finish, even on a loaded machine (at
+# 0.5 s a chunk, a starved test process once found the sweep already done)
 SLOW_SWEEP = {
     "scenario": "leader_follower",
     "dt": 0.01,
-    "steps": 400,
-    "adaptation": {"method": "rfggd", "horizon": 2, "trust_radius": 0.05, "trust_radius_max": 1.0},
+    "steps": 1000,
+    "adaptation": {"method": "rfggd", "horizon": 5, "trust_radius": 0.05, "trust_radius_max": 1.0},
     "sweep": {"axes": {"alpha1": {"values": [0.1, 0.12, 0.14, 0.16, 0.18, 0.2]}}, "chunk_size": 1},
 }
 

@@ -132,6 +132,13 @@ class CBFCLFQP:
     def n_rows(self) -> int:
         return len(self.row_names)
 
+    def bound_matrix(self) -> np.ndarray:
+        """G of the bound rows (n_bounds, n_z): +e_j for ``max`` rows, −e_j for ``min`` rows."""
+        rows = np.zeros((len(self.bounds), self.n_z))
+        for r, b in enumerate(self.bounds):
+            rows[r, b.index] = 1.0 if b.side == "max" else -1.0
+        return rows
+
     def P(self) -> np.ndarray:
         """Constant quadratic cost (n_z, n_z)."""
         P = np.zeros((self.n_z, self.n_z))
@@ -192,11 +199,8 @@ class CBFCLFQP:
             G_u = xp.concat([G_u, xp.const(slack, x) + zero], -1)
         if not self.bounds:
             return G_u, h_G, f, g
-        rows = np.zeros((len(self.bounds), self.n_z))
-        for r, b in enumerate(self.bounds):
-            rows[r, b.index] = 1.0 if b.side == "max" else -1.0
         zero = 0.0 * dts[..., :1, None]
-        G_b = xp.const(rows, x) + zero
+        G_b = xp.const(self.bound_matrix(), x) + zero
         h_b = xp.stack([b.rhs(t, x) for b in self.bounds], -1)
         return xp.concat([G_u, G_b], -2), xp.concat([h_G, h_b], -1), f, g
 

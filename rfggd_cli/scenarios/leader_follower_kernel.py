@@ -91,9 +91,7 @@ def _constants(ctrl: Any) -> tuple | None:
     idx = {n: i for i, n in enumerate(ctrl.param_names)}
     rates = np.array([idx[c.param] for c in (h1, h2, h3, v)], dtype=np.int64)
     margin_index = idx[ctrl.margin_param] if ctrl.margin_param is not None else -1
-    rows = np.zeros((len(ctrl.bounds), ctrl.n_z))
-    for r, b in enumerate(ctrl.bounds):
-        rows[r, b.index] = 1.0 if b.side == "max" else -1.0
+    rows = ctrl.bound_matrix()
     geometry = np.array(
         [
             h1.s_min, h1.s_max, h2.s_min, h2.s_max,

@@ -48,3 +48,13 @@ def test_a_car_run_imports_no_torch_cvxpy_dask_or_sympy(tmp_path):
     assert (tmp_path / "run" / "metrics.json").is_file()
     assert not loaded & {"torch", "cvxpy", "cvxpylayers", "distributed", "dask", "sympy"}
     assert "numpy" in loaded and "matplotlib" in loaded  # the run really ran and drew
+
+
+def test_reading_a_config_imports_no_solver_and_no_figure_library():
+    loaded = loaded_after(
+        "from rfggd_cli.config import load_config\n"
+        f"load_config({str(CONFIGS / 'car.yaml')!r})\n"
+        "import rfggd_cli.figure_process, rfggd_cli.figure_records"
+    )
+    assert not loaded & {"numba", "scipy", "matplotlib", "torch", "cvxpy", "distributed", "sympy"}
+    assert "pydantic" in loaded  # the config really was validated

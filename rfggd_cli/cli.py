@@ -154,6 +154,19 @@ def _interrupted(session: _Session) -> None:
     console.print(f"interrupted: {session.out} marked incomplete", soft_wrap=True, markup=False)
 
 
+_FIGURE_CHILD = False  # set by main(): only the rfggd process itself forks a figure process
+
+
+@contextmanager
+def _figure_process() -> Iterator[None]:
+    """A figure process for the command's figures while it computes, when run as the ``rfggd``
+    process (:mod:`rfggd_cli.figure_process`; in-process callers such as tests draw here)."""
+    from rfggd_cli.figure_process import drawing_in_child
+
+    with drawing_in_child(_FIGURE_CHILD):
+        yield
+
+
 @contextmanager
 def _reported(debug: bool) -> Iterator[_Session]:
     """Run a command body, turning exceptions into one-line messages and exit codes."""
@@ -345,13 +358,14 @@ def run(
         experiment = load_config(config, overrides or ())
         if scheduler is not None:
             _with_cluster_address(scheduler)
-        from rfggd_cli.experiment import run_experiment
-
         session.out = _output_dir(config, "run", out, overwrite=overwrite, resume=resume)
-        result = run_experiment(
-            experiment, out_dir=session.out, progress=not quiet, resume=resume,
-            workers=workers, scheduler=scheduler,
-        )  # fmt: skip
+        with _figure_process():
+            from rfggd_cli.experiment import run_experiment
+
+            result = run_experiment(
+                experiment, out_dir=session.out, progress=not quiet, resume=resume,
+                workers=workers, scheduler=scheduler,
+            )  # fmt: skip
         if not quiet:
             _echo_result(result, session.out, "run directory")
 
@@ -401,17 +415,18 @@ def sweep(
             raise ConfigError("sweep: the config has no sweep block (add sweep.axes)")
         experiment = _with_cluster(experiment, scheduler, workers)
         assert experiment.sweep is not None
-        from rfggd_cli.sweep import run_sweep
-
         session.out = _output_dir(config, "sweep", out, overwrite=overwrite, resume=resume)
-        result = run_sweep(
-            experiment,
-            out_dir=session.out,
-            progress=not quiet,
-            scheduler=experiment.sweep.scheduler,
-            workers=experiment.sweep.workers,
-            resume=resume,
-        )
+        with _figure_process():
+            from rfggd_cli.sweep import run_sweep
+
+            result = run_sweep(
+                experiment,
+                out_dir=session.out,
+                progress=not quiet,
+                scheduler=experiment.sweep.scheduler,
+                workers=experiment.sweep.workers,
+                resume=resume,
+            )
         if not quiet:
             _echo_result(result, session.out, "sweep directory")
 
@@ -495,14 +510,15 @@ def compare(
         from rfggd_cli.config import load_config
 
         experiment = load_config(config, overrides or ())
-        from rfggd_cli.compare import run_compare
-
         session.out = _output_dir(config, "compare", out, overwrite=overwrite)
-        result = run_compare(
-            experiment, horizons=steps, methods=names, budget=budget, seeds=seeds,
-            workers=workers, scheduler=scheduler, sensitivity_cost=sensitivity_cost,
-            out_dir=session.out, progress=not quiet,
-        )  # fmt: skip
+        with _figure_process():
+            from rfggd_cli.compare import run_compare
+
+            result = run_compare(
+                experiment, horizons=steps, methods=names, budget=budget, seeds=seeds,
+                workers=workers, scheduler=scheduler, sensitivity_cost=sensitivity_cost,
+                out_dir=session.out, progress=not quiet,
+            )  # fmt: skip
         if not quiet:
             _echo_result(result, session.out, "compare directory")
 
@@ -597,8 +613,18 @@ def scenarios(quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
 
 
 def main() -> None:
-    """Console entry point (``rfggd``)."""
-    app(prog_name="rfggd")
+    """Console entry point (``rfggd``): the command (its figures drawn by a figure process,
+    :func:`_figure_process`), then a prompt exit with its status (:mod:`rfggd_cli.exiting`:
+    atexit handlers and flushed output, no interpreter teardown)."""
+    from rfggd_cli.exiting import exit_process
+
+    global _FIGURE_CHILD
+    _FIGURE_CHILD = True
+    try:
+        app(prog_name="rfggd")
+    except SystemExit as exc:  # Click ends every standalone command with one
+        exit_process(exc.code)
+    exit_process(0)
 
 
 if __name__ == "__main__":

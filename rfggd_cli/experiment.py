@@ -33,6 +33,7 @@ from rfggd_cli.adapt.registry import VARIANT_OF
 from rfggd_cli.adapt.rfggd import AdaptResult, AdaptSettings, adapt_result
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, dump_config_yaml
+from rfggd_cli.figure_process import draw_figures_early
 from rfggd_cli.progress import progress_bar
 from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.rundir import finish_directory
@@ -41,6 +42,7 @@ from rfggd_cli.tables import iterations_table, trajectory_table
 from rfggd_cli.uncertainty import run_robustness
 
 DEFAULT_BUDGET = 200  # rollouts of a black-box method when adaptation.budget is not set
+LATER_ARTIFACTS = ("heatmap.csv", "robust_iterations.csv", "robustness.csv")  # after early figures
 
 
 @dataclass
@@ -262,11 +264,14 @@ def run_experiment(
             result,
         )
         _write(out_dir / "iterations.csv", iterations_table(scenario, adapted.history), result)
-        if len(scenario.param_names) == 2:
-            from rfggd_cli.sweep import parameter_heatmap
+    # the figures of the CSVs above, drawn by the command's figure process (if it has one)
+    # while the artifacts still to come are computed
+    draw_figures_early(out_dir, metrics, pending=LATER_ARTIFACTS)
+    if adapted is not None and len(scenario.param_names) == 2:
+        from rfggd_cli.sweep import parameter_heatmap
 
-            pts = np.array([c.theta for c in adapted.history])
-            _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario, pts), result)
+        pts = np.array([c.theta for c in adapted.history])
+        _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario, pts), result)
     if robust is not None:
         _write(
             out_dir / "robust_iterations.csv", iterations_table(scenario, robust.history), result

@@ -14,10 +14,11 @@ from rfggd_cli.artifacts import write_json_atomic
 
 def finish_directory(out_dir: Path, metrics: dict[str, Any], start: float) -> list[Path]:
     """Close a run/sweep/compare directory: ``wall_seconds`` (computation and CSVs, up to now,
-    from the ``time.perf_counter()`` value ``start``), the figures, then ``metrics.json``."""
-    from rfggd_cli.plots import redraw
+    from the ``time.perf_counter()`` value ``start``), the figures (by the command's figure
+    process, if it has one: :mod:`rfggd_cli.figure_process`), then ``metrics.json``."""
+    from rfggd_cli.figure_process import draw_figures
 
     metrics["wall_seconds"] = time.perf_counter() - start
-    figures = redraw(out_dir, metrics)
+    figures = draw_figures(out_dir, metrics)
     write_json_atomic(out_dir / "metrics.json", metrics)
     return [*figures, out_dir / "metrics.json"]

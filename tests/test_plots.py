@@ -242,7 +242,9 @@ def test_drawn_describes_the_file_on_disk(heatmap_csv: Path, tmp_path: Path) -> 
 def test_drawn_keeps_at_most_max_drawn_figures(
     heatmap_csv: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(style, "MAX_DRAWN", 2)
+    from rfggd_cli import figure_records
+
+    monkeypatch.setattr(figure_records, "MAX_DRAWN", 2)  # where the records are kept
     outs = [tmp_path / f"h{i}.png" for i in range(3)]
     for out in outs:
         heatmap.plot_heatmap(heatmap_csv, out, max_steps=STEPS)
@@ -415,6 +417,46 @@ def test_iterates_far_beyond_the_map_get_a_log_axis() -> None:
     assert not iterates._needs_log(np.array([3.0, 100.0]), np.linspace(-0.1, 5.0, 31))
     assert iterates._needs_log(np.array([3.0, 100.0, np.nan]), None)
     assert not iterates._needs_log(np.array([3.0, 4.2]), None)
+
+
+@pytest.mark.parametrize(
+    ("mathtext", "plain"),
+    [
+        (r"$\mathdefault{10^{-1}}$", "10⁻¹"),
+        (r"$\mathdefault{10^{0}}$", "10⁰"),
+        (r"$\mathdefault{10^{12}}$", "10¹²"),
+        (r"$\mathdefault{2\times10^{-3}}$", "2×10⁻³"),
+        (r"$\mathdefault{0.5}$", "0.5"),
+        ("", ""),
+        ("a (1/s)", "a (1/s)"),
+    ],
+)
+def test_log_axis_labels_are_plain_text(mathtext: str, plain: str) -> None:
+    assert style.plain_power_label(mathtext) == plain
+
+
+def test_log_scaled_axes_label_the_ticks_matplotlib_labels_without_mathtext() -> None:
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    fig = Figure()
+    ours, theirs = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for ax in (ours, theirs):
+        ax.plot([0.05, 100.0], [0.3, 0.9])
+    style.log_scale(ours, "x")
+    style.log_scale(ours, "y")
+    theirs.set_xscale("log")
+    theirs.set_yscale("log")
+    fig.canvas.draw()
+    for axis, reference in ((ours.xaxis, theirs.xaxis), (ours.yaxis, theirs.yaxis)):
+        assert isinstance(reference.get_major_formatter(), LogFormatterSciNotation)
+        for get in ("get_majorticklabels", "get_minorticklabels"):
+            labels = [t.get_text() for t in getattr(axis, get)()]
+            expected = [style.plain_power_label(t.get_text()) for t in getattr(reference, get)()]
+            assert labels == expected
+            assert not any("$" in label for label in labels)
+    assert "10⁻¹" in [t.get_text() for t in ours.xaxis.get_majorticklabels()]
+    assert "2×10⁻¹" in [t.get_text() for t in ours.yaxis.get_minorticklabels()]  # < 1 decade
 
 
 # -- leader-follower -------------------------------------------------------------------------

@@ -25,6 +25,7 @@ from rfggd_cli.plots.style import (
     floats,
     fmt,
     grid_lines,
+    log_scale,
     n_rows,
     number,
     png_figure,
@@ -146,12 +147,12 @@ def draw_heatmap_mesh(
     # clipped to the axes, so it cannot widen the layout; measuring every cell (log axes
     # transform each one) would cost more than the rest of the figure
     mesh.set_in_layout(False)
-    for log, ticks, set_scale, set_ticks, coords in (
-        (x_log, x_ticks, ax.set_xscale, ax.set_xticks, xs),
-        (y_log, y_ticks, ax.set_yscale, ax.set_yticks, ys),
+    for log, ticks, axis, set_ticks, coords in (
+        (x_log, x_ticks, "x", ax.set_xticks, xs),
+        (y_log, y_ticks, "y", ax.set_yticks, ys),
     ):
         if log:
-            set_scale("log")
+            log_scale(ax, axis)
         if ticks is not None:
             set_ticks(coords, ticks)
     ax.set(xlabel=axis_label(axis_names[0]), ylabel=axis_label(axis_names[1]))
@@ -185,7 +186,7 @@ def _draw_sweep_line(
     if max_steps is not None:
         ax.axhline(max_steps, linestyle="--", color="0.35", linewidth=1, label="horizon")
     if log:
-        ax.set_xscale("log")
+        log_scale(ax, "x")
     if ticks is not None:
         ax.set_xticks(xs, ticks)
     ax.set_ylim(bottom=0.0)

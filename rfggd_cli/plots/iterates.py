@@ -29,6 +29,7 @@ from rfggd_cli.plots.style import (
     csv_column,
     flags,
     grid_lines,
+    log_scale,
     number,
     png_figure,
     require,
@@ -105,10 +106,10 @@ def _log_wide_axes(ax: Axes, points: np.ndarray, mesh: QuadMesh | None) -> None:
     """Log-scale the axes of the iterate plane on which the iterates (shape (n, 2)) run far
     beyond the background map (RFGGD may grow the rates by orders of magnitude)."""
     edges = None if mesh is None else mesh.get_coordinates()
-    for column, set_scale in ((0, ax.set_xscale), (1, ax.set_yscale)):
+    for column, axis in ((0, "x"), (1, "y")):
         reference = None if edges is None else edges[..., column]
         if _needs_log(points[:, column], reference):
-            set_scale("log")
+            log_scale(ax, axis)
 
 
 def _draw_iterate_path(ax: Axes, points: np.ndarray, start_label: str = "start θ₀") -> None:
@@ -288,33 +289,46 @@ def _param_names(metrics: Mapping[str, Any], iterations_csv: Path) -> list[str]:
     return []
 
 
-def redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
-    """iterates.png (when there are two parameters) and tti_vs_iteration.png."""
+def redraw_iterates(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+    """iterates.png (when there are two parameters), over heatmap.csv when the run has one."""
     iterations = run_dir / "iterations.csv"
     heatmap = run_dir / "heatmap.csv"
     names = _param_names(metrics, iterations)
+    if len(names) < 2:
+        return []
     title = run_title(metrics)
-    start = metrics.get("start")
-    start = int(start) if isinstance(start, int | float) and math.isfinite(start) else None
-    written = []
-    if len(names) >= 2:
-        written.append(
-            plot_iterates(
-                iterations,
-                run_dir / "iterates.png",
-                heatmap_csv=heatmap if heatmap.is_file() else None,
-                param_names=names[:2],
-                title=f"RFGGD iterates, {title}" if title else None,
-                start=start,
-            )
-        )
-    written.append(
-        plot_tti_vs_iteration(
+    return [
+        plot_iterates(
             iterations,
+            run_dir / "iterates.png",
+            heatmap_csv=heatmap if heatmap.is_file() else None,
+            param_names=names[:2],
+            title=f"RFGGD iterates, {title}" if title else None,
+            start=_start(metrics),
+        )
+    ]
+
+
+def redraw_tti(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+    """tti_vs_iteration.png."""
+    title = run_title(metrics)
+    return [
+        plot_tti_vs_iteration(
+            run_dir / "iterations.csv",
             run_dir / "tti_vs_iteration.png",
             max_steps=_physical_limit(metrics),
             title=f"time to infeasibility per iteration, {title}" if title else None,
-            start=start,
+            start=_start(metrics),
         )
-    )
-    return written
+    ]
+
+
+def _start(metrics: Mapping[str, Any]) -> int | None:
+    """The global start whose iterates form the path (metrics ``start``), if any."""
+    start = metrics.get("start")
+    return int(start) if isinstance(start, int | float) and math.isfinite(start) else None
+
+
+def redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+    """iterates.png (when there are two parameters) and tti_vs_iteration.png."""
+    return [*redraw_iterates(run_dir, metrics), *redraw_tti(run_dir, metrics)]

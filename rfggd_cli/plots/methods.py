@@ -21,6 +21,7 @@ from rfggd_cli.plots.style import (
     csv_column,
     cycle_colour,
     grid_lines,
+    log_scale,
     number,
     png_figure,
     require,
@@ -72,7 +73,7 @@ def plot_best_so_far(
                                 linewidth=0)  # fmt: skip
         if horizon is not None:
             ax.axhline(horizon, color="0.35", linestyle=":", linewidth=1, label="horizon")
-        ax.set_xscale("log")
+        log_scale(ax, "x")
         ax.set(
             xlabel="budget used (rollouts; a sensitivity pass at its measured cost)",
             ylabel="best objective (time to infeasibility, then reward)",

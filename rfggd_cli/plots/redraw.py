@@ -8,7 +8,8 @@ A figure family is drawn when the directory holds the artifact it reads:
 ``horizons.csv``              or, for a scenario without figures of its own (or one that
                               cannot be loaded here), the generic ``trajectory.png`` and
                               ``barriers.png`` (:mod:`rfggd_cli.plots.trajectory`)
-``iterations.csv``            ``iterates.png`` (two or more parameters) and
+``iterations.csv``            ``iterates.png`` (two or more parameters; over
+                              ``heatmap.csv`` where the run has one) and
                               ``tti_vs_iteration.png`` (:mod:`rfggd_cli.plots.iterates`)
 ``trajectory.csv`` with       ``bounds.png``: inputs against their bounds and the limiting
 bound rows                    constraints of the failing steps (:mod:`rfggd_cli.plots.bounds`)
@@ -24,7 +25,7 @@ The scenario is read from ``metrics.json`` (or, for a directory without one, fro
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,7 +35,7 @@ import yaml
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.bounds import redraw_bounds
 from rfggd_cli.plots.heatmap import redraw_sweep
-from rfggd_cli.plots.iterates import redraw_iterations
+from rfggd_cli.plots.iterates import redraw_iterates, redraw_tti
 from rfggd_cli.plots.methods import redraw_best_so_far
 from rfggd_cli.plots.robustness import redraw_robustness
 from rfggd_cli.plots.style import read_metrics
@@ -74,21 +75,31 @@ def _configured_scenario(run_dir: Path) -> str | None:
 
 @dataclass(frozen=True)
 class FigureRule:
-    """A figure family drawn when ``run_dir/needs`` exists (and ``run_dir/unless`` does not)."""
+    """A figure family drawn when ``run_dir/needs`` exists (and ``run_dir/unless`` does not);
+    ``reads``: the other artifacts it draws from where they exist."""
 
     needs: tuple[str, ...]
     draw: FigureDraw
     unless: str | None = None
+    reads: tuple[str, ...] = ()
 
     def applies(self, run_dir: Path) -> bool:
         present = any((run_dir / name).is_file() for name in self.needs)
         return present and not (self.unless and (run_dir / self.unless).is_file())
 
+    def inputs(self) -> set[str]:
+        """Every artifact whose presence or contents change what the rule draws."""
+        return {*self.needs, *self.reads, *((self.unless,) if self.unless else ())}
 
+
+SCENARIO_INPUTS = ("trajectory_initial.csv",)  # read where present (besides trajectory.csv)
 FIGURES = (
     FigureRule(("heatmap.csv",), redraw_sweep, unless="trajectory.csv"),
-    FigureRule(("trajectory.csv", "horizons.csv", "compare.csv"), _scenario_figures),
-    FigureRule(("iterations.csv",), redraw_iterations),
+    FigureRule(
+        ("trajectory.csv", "horizons.csv", "compare.csv"), _scenario_figures, reads=SCENARIO_INPUTS
+    ),
+    FigureRule(("iterations.csv",), redraw_iterates, reads=("heatmap.csv",)),
+    FigureRule(("iterations.csv",), redraw_tti),
     FigureRule(("trajectory.csv",), redraw_bounds),
     FigureRule(("best_so_far.csv",), redraw_best_so_far),
     FigureRule(("robustness.csv",), redraw_robustness),
@@ -102,8 +113,38 @@ def redraw(run_dir: Path, metrics: Mapping[str, Any] | None = None) -> list[Path
     metrics.json, last). Raises ConfigError when the directory holds none of the artifacts.
     """
     run_dir = Path(run_dir)
-    rules = [rule for rule in FIGURES if rule.applies(run_dir)]
-    if not any((run_dir / name).is_file() for rule in FIGURES for name in rule.needs):
+    if not has_artifacts(run_dir):
         raise ConfigError(f"{run_dir}: {NO_ARTIFACTS}")
+    return [path for _, paths in redraw_ready(run_dir, metrics, set()) for path in paths]
+
+
+def has_artifacts(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds an artifact that some figure family needs."""
+    return any((run_dir / name).is_file() for rule in FIGURES for name in rule.needs)
+
+
+def redraw_ready(
+    run_dir: Path,
+    metrics: Mapping[str, Any] | None,
+    done: set[int],
+    pending: Collection[str] = (),
+) -> list[tuple[int, list[Path]]]:
+    """Draw the figure families of ``FIGURES`` (by index) that apply, are not in ``done`` and
+    read none of the ``pending`` artifacts (not written yet); adds them to ``done``. Returns
+    ``(index, paths)`` per family drawn, in table order. A command that writes its artifacts
+    over time draws in waves this way (:mod:`rfggd_cli.figure_process`): once with the
+    artifacts still to come as ``pending``, once at the end with none.
+    """
+    run_dir = Path(run_dir)
     metrics = dict(metrics) if metrics is not None else read_metrics(run_dir)
-    return [path for rule in rules for path in rule.draw(run_dir, metrics)]
+    waiting = set(pending)
+    ready = [
+        k
+        for k, rule in enumerate(FIGURES)
+        if k not in done and not rule.inputs() & waiting and rule.applies(run_dir)
+    ]
+    drawn = []
+    for k in ready:
+        drawn.append((k, FIGURES[k].draw(run_dir, metrics)))
+        done.add(k)
+    return drawn

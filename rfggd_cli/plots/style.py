@@ -13,13 +13,13 @@ tests compare the drawn lines, markers, meshes, wedges, labels and units with th
 came from. The record is per process and describes the file this process last wrote to the
 path: it is replaced when the path is drawn again, a failed redraw (which writes nothing)
 leaves it, and a file removed or changed since is reported, never described by a stale
-record. At most ``MAX_DRAWN`` figures are kept (the oldest is dropped first).
+record. At most ``MAX_DRAWN`` figures are kept (the oldest is dropped first). The records live
+in :mod:`rfggd_cli.figure_records`, which does not import matplotlib.
 """
 
 from __future__ import annotations
 
 import contextlib
-import copy
 import io
 import json
 import math
@@ -41,10 +41,12 @@ from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Wedge
 from matplotlib.text import Annotation, Text
-from matplotlib.ticker import FixedLocator
+from matplotlib.ticker import FixedLocator, LogFormatterSciNotation
 
 from rfggd_cli.artifacts import read_csv, record_artifact, write_bytes_atomic
 from rfggd_cli.errors import ConfigError
+from rfggd_cli.figure_records import drawn as drawn
+from rfggd_cli.figure_records import record as _record
 
 matplotlib.use("Agg")
 
@@ -66,7 +68,6 @@ RC = {
     "legend.framealpha": 0.85,
 }
 LINE_STYLES = ("-", "--", ":")
-MAX_DRAWN = 256  # figures whose drawn data is kept per process (see drawn())
 
 # --------------------------------------------------------------------------------------------
 # Reading artifacts
@@ -174,6 +175,40 @@ def png_figure(
             plt.close(fig)
 
 
+# matplotlib's log-axis labels, "$\\mathdefault{10^{-1}}$" or "$\\mathdefault{2\\times10^{1}}$"
+_MATH_POWER = re.compile(r"^\$\\mathdefault\{(-?)(?:([^{}]+?)\\times)?([^{}^]+)\^\{(-?\d+)\}\}\$$")
+_MATH_TEXT = re.compile(r"^\$\\mathdefault\{([^{}$\\]*)\}\$$")
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def plain_power_label(text: str) -> str:
+    """A log-axis label of matplotlib's mathtext form as plain text: "10⁻¹", "2×10¹", "0.5";
+    any other text unchanged."""
+    power = _MATH_POWER.match(text)
+    if power:
+        sign, coeff, base, exponent = power.groups()
+        return f"{sign}{coeff + '×' if coeff else ''}{base}{exponent.translate(_SUPERSCRIPT)}"
+    plain = _MATH_TEXT.match(text)
+    return plain.group(1) if plain else text
+
+
+class PlainLogFormatter(LogFormatterSciNotation):
+    """matplotlib's log-axis labels (the same ticks labelled) as plain text, 10⁻¹ for
+    $10^{-1}$: no mathtext, whose parser takes ~0.1–0.2 s to build in a fresh process."""
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return plain_power_label(super().__call__(x, pos))
+
+
+def log_scale(ax: Axes, axis: str) -> None:
+    """Log-scale ``ax``'s ``axis`` ("x" or "y"), labelled by :class:`PlainLogFormatter`
+    (major and minor ticks, as matplotlib's own log scale labels them)."""
+    (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    target.set_major_formatter(PlainLogFormatter(10.0))
+    target.set_minor_formatter(PlainLogFormatter(10.0, labelOnlyBase=False))
+
+
 def grid_lines(ax: Axes) -> None:
     """Light grid lines for a line plot."""
     ax.grid(True, alpha=0.3, linewidth=0.6)
@@ -253,55 +288,6 @@ def horizon_files(run_dir: Path) -> list[tuple[int, Path]]:
         if match and path.is_file():
             found.append((int(match.group(1)), path))
     return sorted(found)
-
-
-# --------------------------------------------------------------------------------------------
-# What a figure drew (module docstring)
-# --------------------------------------------------------------------------------------------
-
-_DRAWN: dict[str, tuple[tuple[int, int, int], dict[str, Any]]] = {}
-
-
-def _key(path: Path) -> str:
-    return os.path.abspath(path)
-
-
-def _signature(path: Path) -> tuple[int, int, int]:
-    """What identifies the file's contents as written: inode, size, modification time (ns)."""
-    stat = os.stat(path)
-    return stat.st_ino, stat.st_size, stat.st_mtime_ns
-
-
-def _record(out: Path, description: dict[str, Any]) -> None:
-    """Keep ``description`` as what ``out`` holds (the oldest record goes beyond MAX_DRAWN)."""
-    key = _key(out)
-    _DRAWN.pop(key, None)
-    _DRAWN[key] = (_signature(out), description)
-    while len(_DRAWN) > MAX_DRAWN:
-        _DRAWN.pop(next(iter(_DRAWN)))
-
-
-def drawn(path: Path) -> dict[str, Any]:
-    """What the figure last written to ``path`` by this process drew, as plain data.
-
-    A PNG: ``{"kind": "png", "dpi", "size", "suptitle", "axes"}``; a GIF: ``{"kind": "gif",
-    "dpi", "fps", "frames"}`` with one ``{"size", "suptitle", "axes"}`` per frame, in order.
-    ``size`` is the figure size in inches and ``axes`` holds one :func:`describe_axes` entry per
-    axes of the figure (colour bars included). Raises KeyError when this process has not
-    written ``path``, or the file was removed or replaced since. The record is a copy: changing
-    it changes nothing.
-    """
-    key = _key(path)
-    if key not in _DRAWN:
-        raise KeyError(f"{path}: no figure drawn to this path in this process")
-    signature, description = _DRAWN[key]
-    try:
-        current = _signature(Path(key))
-    except OSError:
-        current = None
-    if current != signature:
-        raise KeyError(f"{path}: removed or replaced since this process drew it")
-    return copy.deepcopy(description)
 
 
 def describe_figure(fig: Figure) -> dict[str, Any]:

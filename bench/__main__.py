@@ -392,15 +392,44 @@ def bench_sweep_command(rows, n=100):
             walls.append((m["wall_seconds"], whole))
     t_cmd = statistics.median(computes)
     wall, whole = sorted(walls)[1]
+    load = statistics.median(_first_kernel_call_seconds(str(root)) for _ in range(3))
     rows.append(
         (
             f"rfggd sweep car {n}x{n}x150: compute in metrics.json (median of 3)",
             t_cmd,
             f"<= 1.3x in-process: {t_cmd / t_in:.2f}x",
             f"run_sweep in this process {t_in:.3f} s; the command's wall_seconds "
-            f"{wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s",
+            f"{wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s; numba's first "
+            f"compiled call in a fresh process {load:.2f} s (in the command's compute; without "
+            f"it {(t_cmd - load) / t_in:.2f}x)",
         )
     )
+
+
+FIRST_CALL = """
+import time
+import numpy as np
+from rfggd_cli.qp import _kernels
+B, n, p = 300, 1, 2
+data = (np.ones((B, n, n)), np.ones((B, n)), np.ones((B, p, n)), np.ones((B, p)),
+        np.ones((B, 0, n)), np.zeros((B, 0)))
+t = time.perf_counter()
+_kernels.solve_batch(*data)
+first = time.perf_counter() - t
+t = time.perf_counter()
+_kernels.solve_batch(*data)
+print(first - (time.perf_counter() - t))
+"""
+
+
+def _first_kernel_call_seconds(cwd: str) -> float:
+    """What the first call of the batched QP kernel costs in a fresh process beyond a warm call
+    (numba initialises its CPU target and loads the cached machine code)."""
+    import subprocess
+
+    res = subprocess.run([sys.executable, "-c", FIRST_CALL], cwd=cwd, check=True,
+                         capture_output=True, text=True)  # fmt: skip
+    return float(res.stdout.strip())
 
 
 def bench_cluster(rows, cells=(400, 2000)):

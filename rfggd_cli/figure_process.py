@@ -173,8 +173,11 @@ def _serve(request: int, answer: int) -> NoReturn:
         done: set[int] = set()
         drew: list[tuple[int, list[Path]]] = []
         failed: str | None = None
+        current = None
         while (message := _receive(request)) is not None:
             kind, run_dir, metrics, pending = message
+            if run_dir != current:  # waves of another directory: its figures start afresh
+                current, done, drew, failed = run_dir, set(), [], None
             if failed is None:
                 try:
                     drew += redraw_ready(Path(run_dir), metrics, done, pending)

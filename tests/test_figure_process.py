@@ -149,6 +149,26 @@ def test_a_failing_child_gives_the_in_process_error(car_run, tmp_path):
     assert out["error"] == str(here.value)
 
 
+def test_the_final_wave_of_another_directory_draws_all_of_its_figures(car_run, tmp_path):
+    first = artifacts_only(car_run, tmp_path / "first")
+    second = artifacts_only(car_run, tmp_path / "second")
+    out = in_child(
+        f"""
+        with drawing_in_child() as process:
+            out["forked"] = process is not None
+            draw_figures_early(run_dir, metrics, pending=["heatmap.csv"])
+            paths = draw_figures(Path({str(second)!r}), metrics)
+        out["paths"] = [str(p) for p in paths]
+        out["matplotlib"] = "matplotlib" in sys.modules
+        """,
+        first,
+        metrics_of(car_run),
+    )
+    assert out["forked"] and not out["matplotlib"]
+    assert sorted(Path(p).name for p in out["paths"]) == sorted(FIGURE_NAMES)
+    assert all(Path(p).parent == second for p in out["paths"])
+
+
 def test_a_command_that_ends_without_figures_kills_and_reaps_the_child(tmp_path):
     out = in_child(
         """

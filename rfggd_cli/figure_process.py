@@ -144,17 +144,16 @@ class FigureProcess:
         return [Path(path) for path in paths]
 
     def close(self) -> None:
-        """End the child (if it was not asked for figures, it is killed: it holds nothing
-        but imported modules) and reap it."""
-        if self._request is not None:
-            os.close(self._request)
-            self._request = None
+        """End the child and reap it. It is killed: after its answer it has nothing left to
+        do, and before it (the command failed, or Ctrl-C stopped it while it waited for the
+        figures) nothing it does is wanted; the command waits for no drawing."""
+        for fd in (self._request, self._answer):
+            if fd is not None:
+                os.close(fd)
+        self._request = self._answer = None
+        if self.pid:
             with suppress(ProcessLookupError):
                 os.kill(self.pid, signal.SIGKILL)
-        if self._answer is not None:
-            os.close(self._answer)
-            self._answer = None
-        if self.pid:
             with suppress(ChildProcessError):
                 os.waitpid(self.pid, 0)
             self.pid = 0

@@ -186,6 +186,36 @@ def test_a_command_that_ends_without_figures_kills_and_reaps_the_child(tmp_path)
     assert out["reaped"]
 
 
+def test_an_interrupted_wait_for_the_figures_does_not_wait_for_the_drawing(car_run, tmp_path):
+    run_dir = artifacts_only(car_run, tmp_path / "run")
+    out = in_child(
+        """
+        import time
+        def interrupt(signum, frame):
+            raise KeyboardInterrupt
+        signal.signal(signal.SIGALRM, interrupt)
+        try:
+            with drawing_in_child() as process:
+                pid = process.pid
+                time.sleep(1.0)  # the child has imported matplotlib: drawing takes ~0.5 s
+                signal.setitimer(signal.ITIMER_REAL, 0.05)  # Ctrl-C while waiting for it
+                draw_figures(run_dir, metrics)
+        except KeyboardInterrupt:
+            out["interrupted"] = True
+        try:
+            os.waitpid(pid, os.WNOHANG)
+            out["reaped"] = False
+        except ChildProcessError:
+            out["reaped"] = True
+        """,
+        run_dir,
+        metrics_of(car_run),
+    )
+    assert out["interrupted"] and out["reaped"]
+    drawn_files = [name for name in FIGURE_NAMES if (run_dir / name).is_file()]
+    assert len(drawn_files) < len(FIGURE_NAMES)  # killed mid-drawing, not waited for
+
+
 def test_no_child_is_forked_beside_another_thread_or_when_asked_not_to():
     stop = threading.Event()
     worker = threading.Thread(target=stop.wait)

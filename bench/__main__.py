@@ -27,6 +27,21 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(ts)
 
 
+def _interleaved_medians(a, b, *, rounds: int, calls: tuple[int, int]) -> tuple[float, float]:
+    """Median call times of ``a`` and ``b``, measured in alternating blocks of ``calls`` calls
+    each, so that a change of the machine's load between them moves both (their ratio is what
+    a row reports)."""
+    a(), b()
+    times: tuple[list[float], list[float]] = ([], [])
+    for _ in range(rounds):
+        for fn, n, out in ((a, calls[0], times[0]), (b, calls[1], times[1])):
+            for _ in range(n):
+                t = time.perf_counter()
+                fn()
+                out.append(time.perf_counter() - t)
+    return statistics.median(times[0]), statistics.median(times[1])
+
+
 def cbf_clf_qp(B: int, seed: int = 0):
     """Random CBF-CLF-QPs of the leader-follower shape: z = (v, ω, δ), 3 CBF rows + 1 CLF row."""
     rng = np.random.default_rng(seed)
@@ -70,12 +85,11 @@ def bench_single_qp(rows):
     def plain():
         prob.solve(solver=cp.CLARABEL)
 
-    t_ours = _median_time(ours, 300)
-    t_layer = _median_time(layers, 200)
+    t_ours, t_layer = _interleaved_medians(ours, layers, rounds=20, calls=(15, 10))
     t_plain = _median_time(plain, 200)
     rows.append(
         (
-            "one CBF-CLF-QP fwd+bwd (median of 300)",
+            "one CBF-CLF-QP fwd+bwd (median of 300, interleaved with cvxpylayers)",
             t_ours,
             f">= 30x cvxpylayers: {t_layer / t_ours:.0f}x",
             f"cvxpylayers {t_layer * 1e3:.2f} ms ({t_layer / t_ours:.0f}x); "

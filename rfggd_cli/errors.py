@@ -15,12 +15,23 @@ class ConfigError(RfggdError):
     """Bad user input (config file, ``--set`` override, CLI option, output path).
 
     ``problems`` holds one line per problem, each ``dotted.key.path: message`` (or
-    ``path/to/file: message``), so the CLI can print them and exit with code 2.
+    ``path/to/file: message``), so the CLI can print them and exit with code 2. A problem that
+    quotes the user's text keeps to its line whatever that text holds: characters that are not
+    printable (a newline, a tab) are written as their escapes (``\\n``, ``\\t``).
     """
 
     def __init__(self, problems: list[str] | str) -> None:
-        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        found = [problems] if isinstance(problems, str) else list(problems)
+        self.problems = [one_line(problem) for problem in found]
         super().__init__("\n".join(self.problems))
+
+
+def one_line(text: str) -> str:
+    """``text`` with every character that is not printable (newlines, tabs, other control
+    characters) written as its Python escape, so that it prints on one line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class SolverError(RfggdError):

@@ -2,7 +2,9 @@
 
 Property tests are reproducible: the ``ci`` hypothesis profile (the default) derandomises the
 search, so ``make test`` draws the same examples on every run and machine, and prints the
-reproduction blob of a failing example. ``HYPOTHESIS_PROFILE=explore`` draws fresh random
+reproduction blob of a failing example. The examples also depend on Hypothesis's own version,
+so pyproject.toml pins it (a release that appeared between two clean-clone runs drew an example
+the pinned one never draws). ``HYPOTHESIS_PROFILE=explore`` draws fresh random
 examples (for looking for new counterexamples by hand, never in CI).
 """
 

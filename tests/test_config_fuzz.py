@@ -71,6 +71,32 @@ def test_unknown_keys_that_are_not_plain_text_are_quoted_on_one_line(
     assert expected in assert_reported(document)
 
 
+@pytest.mark.parametrize(
+    ("config", "scenario", "expected"),
+    [
+        ("acc", "\n", "system: block for scenario `system`, but scenario is `\\n`"),
+        ("car_system", "a\tb", "system: block for scenario `system`, but scenario is `a\\tb`"),
+        ("acc", "car", "system: block for scenario `system`, but scenario is `car`"),
+    ],
+)
+def test_a_scenario_name_that_is_not_plain_text_stays_on_its_line(
+    config: str, scenario: str, expected: str
+) -> None:
+    """Found by the slow fuzz (a clean-clone CI run): ``scenario: "\\n"`` beside a ``system``
+    block made the block's problem two lines."""
+    document = copy.deepcopy(SHIPPED[config])
+    document["scenario"] = scenario
+    assert expected in assert_reported(document)
+
+
+def test_every_config_problem_is_one_line_whatever_text_it_quotes() -> None:
+    from rfggd_cli.errors import ConfigError
+
+    error = ConfigError(["a: `x\ny`", "b: plain", "c: tab\there\r", "d: é and ü stay"])
+    assert error.problems == ["a: `x\\ny`", "b: plain", "c: tab\\there\\r", "d: é and ü stay"]
+    assert str(error).count("\n") == 3  # one line per problem
+
+
 # -- hostile values in the shipped configs ---------------------------------------------------
 
 HOSTILE = (

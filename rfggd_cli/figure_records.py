@@ -30,16 +30,21 @@ def _signature(path: Path) -> tuple[int, int, int]:
     return stat.st_ino, stat.st_size, stat.st_mtime_ns
 
 
-def record(out: Path, description: dict[str, Any]) -> None:
-    """Keep ``description`` as what ``out`` holds (the oldest record goes beyond MAX_DRAWN)."""
-    key = _key(out)
-    _DRAWN.pop(key, None)
-    _DRAWN[key] = (_signature(out), description)
+DrawnRecords = dict[str, tuple[tuple[int, int, int], dict[str, Any]]]
+
+
+def _keep(records: DrawnRecords) -> None:
+    """Keep ``records`` as the newest (the oldest go beyond MAX_DRAWN)."""
+    for key, entry in records.items():
+        _DRAWN.pop(key, None)
+        _DRAWN[key] = entry
     while len(_DRAWN) > MAX_DRAWN:
         _DRAWN.pop(next(iter(_DRAWN)))
 
 
-DrawnRecords = dict[str, tuple[tuple[int, int, int], dict[str, Any]]]
+def record(out: Path, description: dict[str, Any]) -> None:
+    """Keep ``description`` as what ``out`` holds (the oldest record goes beyond MAX_DRAWN)."""
+    _keep({_key(out): (_signature(out), description)})
 
 
 def drawn_records(paths: Sequence[Path]) -> DrawnRecords:
@@ -51,11 +56,7 @@ def drawn_records(paths: Sequence[Path]) -> DrawnRecords:
 def adopt_drawn(records: DrawnRecords) -> None:
     """Take over another process's records of the files it drew here (they describe the same
     files, so :func:`drawn` still checks that they were not replaced since)."""
-    for key, (signature, description) in records.items():
-        _DRAWN.pop(key, None)
-        _DRAWN[key] = (signature, description)
-    while len(_DRAWN) > MAX_DRAWN:
-        _DRAWN.pop(next(iter(_DRAWN)))
+    _keep(records)
 
 
 def drawn(path: Path) -> dict[str, Any]:

@@ -1,6 +1,8 @@
 """Paths of the repository, and the environment of subprocesses that run its code, for tests."""
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,3 +17,16 @@ def checkout_env(*pythonpath: str | Path, **extra: str) -> dict[str, str]:
     ``pythonpath``; ``extra`` sets further variables."""
     path = os.pathsep.join(str(p) for p in (ROOT, *pythonpath))
     return {**os.environ, "PYTHONPATH": path, **extra}
+
+
+def run_python(code: str, *args: str, cwd: str | Path = ROOT) -> subprocess.CompletedProcess:
+    """``python -c code args…`` in a fresh interpreter that runs this checkout's code (text
+    output captured, five minutes at most)."""
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=checkout_env(),
+        timeout=300,
+    )

@@ -158,15 +158,20 @@ def leaf_paths(node: Any, prefix: tuple = ()) -> list[tuple]:
     return found
 
 
+def parent_of(doc: Any, path: tuple) -> Any:
+    """The container that holds the value at ``path`` (keys and list indices) in ``doc``."""
+    for key in path[:-1]:
+        doc = doc[key]
+    return doc
+
+
 @st.composite
 def mutated(draw: Any) -> dict[str, Any]:
     """A shipped config with one to four hostile changes."""
     doc = copy.deepcopy(SHIPPED[draw(st.sampled_from(sorted(SHIPPED)))])
     for _ in range(draw(st.integers(1, 4))):
         path = draw(st.sampled_from(leaf_paths(doc)))
-        parent = doc
-        for key in path[:-1]:
-            parent = parent[key]
+        parent = parent_of(doc, path)
         action = draw(st.sampled_from(["set", "set", "set", "drop", "add"]))
         if action == "set":
             parent[path[-1]] = draw(HOSTILE)
@@ -264,9 +269,7 @@ def expression_systems(draw: Any) -> dict[str, Any]:
     doc = copy.deepcopy(SYSTEMS[draw(st.sampled_from(sorted(SYSTEMS)))])
     for _ in range(draw(st.integers(1, 3))):
         slot = draw(st.sampled_from(expression_slots(doc)))
-        parent = doc
-        for key in slot[:-1]:
-            parent = parent[key]
+        parent = parent_of(doc, slot)
         numeric = slot[1] in ("constants", "x0")
         parent[slot[-1]] = draw(NUMBERS if numeric else EXPRESSIONS)
     return doc

@@ -5,24 +5,16 @@ while another thread still works. Each case runs in a fresh interpreter, since t
 from __future__ import annotations
 
 import subprocess
-import sys
 import textwrap
 
 import pytest
 
 from rfggd_cli.exiting import status_of
-from tests.paths import CONFIGS, ROOT, checkout_env
+from tests.paths import CONFIGS, run_python
 
 
-def run_python(code: str, tmp_path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        env=checkout_env(),
-        timeout=120,
-    )
+def run_code(code: str, tmp_path) -> subprocess.CompletedProcess:
+    return run_python(textwrap.dedent(code), cwd=tmp_path)
 
 
 @pytest.mark.parametrize(("code", "status"), [(None, 0), (0, 0), (3, 3), (True, 1), (130, 130)])
@@ -36,7 +28,7 @@ def test_a_message_as_status_is_printed_and_gives_1(capsys):
 
 
 def test_atexit_handlers_run_last_registered_first_and_buffered_output_is_delivered(tmp_path):
-    res = run_python(
+    res = run_code(
         """
         import atexit, sys
         from rfggd_cli.exiting import exit_process
@@ -56,7 +48,7 @@ def test_atexit_handlers_run_last_registered_first_and_buffered_output_is_delive
 
 
 def test_a_working_thread_makes_it_a_normal_exit_that_waits_for_the_thread(tmp_path):
-    res = run_python(
+    res = run_code(
         """
         import threading, time
         from rfggd_cli.exiting import exit_process, other_threads_alive
@@ -74,7 +66,7 @@ def test_a_working_thread_makes_it_a_normal_exit_that_waits_for_the_thread(tmp_p
 
 
 def test_daemon_threads_do_not_hold_the_exit(tmp_path):
-    res = run_python(
+    res = run_code(
         """
         import threading, time
         from rfggd_cli.exiting import exit_process, other_threads_alive
@@ -90,14 +82,7 @@ def test_daemon_threads_do_not_hold_the_exit(tmp_path):
 def rfggd(*args: str) -> subprocess.CompletedProcess:
     """The console entry point (``main``) in a fresh process, as the ``rfggd`` script runs it."""
     code = "import sys; from rfggd_cli.cli import main; sys.argv[0] = 'rfggd'; main()"
-    return subprocess.run(
-        [sys.executable, "-c", code, *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        env=checkout_env(),
-        timeout=300,
-    )
+    return run_python(code, *args)
 
 
 def test_the_console_entry_point_keeps_its_output_and_exit_codes():

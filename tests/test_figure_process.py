@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 import textwrap
 import threading
 from pathlib import Path
@@ -20,7 +18,7 @@ from rfggd_cli.cli import app
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.figure_process import can_fork, drawing_in_child
 from rfggd_cli.plots.redraw import FIGURES, redraw, redraw_ready
-from tests.paths import CONFIGS, ROOT, checkout_env
+from tests.paths import CONFIGS, run_python
 
 FIGURE_NAMES = ("trajectory.png", "iterates.png", "tti_vs_iteration.png")
 
@@ -60,14 +58,7 @@ def in_child(script: str, run_dir: Path, metrics: dict) -> dict:
         + textwrap.dedent(script)
         + "\nprint(json.dumps(out))\n"
     )
-    res = subprocess.run(
-        [sys.executable, "-c", code, str(run_dir), json.dumps(metrics)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        env=checkout_env(),
-        timeout=300,
-    )
+    res = run_python(code, str(run_dir), json.dumps(metrics))
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout.strip().splitlines()[-1])
 
@@ -259,14 +250,7 @@ def test_the_rfggd_process_draws_through_the_child_and_its_parent_never_imports_
         main()
         """
     )
-    res = subprocess.run(
-        [sys.executable, "-c", probe, "run", str(CONFIGS / "car.yaml"), "--out", str(out), "-q"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        env=checkout_env(),
-        timeout=300,
-    )
+    res = run_python(probe, "run", str(CONFIGS / "car.yaml"), "--out", str(out), "-q")
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "false"
     assert all((out / name).is_file() for name in (*FIGURE_NAMES, "metrics.json"))

@@ -327,8 +327,3 @@ def _start(metrics: Mapping[str, Any]) -> int | None:
     """The global start whose iterates form the path (metrics ``start``), if any."""
     start = metrics.get("start")
     return int(start) if isinstance(start, int | float) and math.isfinite(start) else None
-
-
-def redraw_iterations(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
-    """iterates.png (when there are two parameters) and tti_vs_iteration.png."""
-    return [*redraw_iterates(run_dir, metrics), *redraw_tti(run_dir, metrics)]

@@ -446,11 +446,11 @@ def _first_kernel_call_seconds(cwd: str) -> float:
     return float(res.stdout.strip())
 
 
-def bench_cluster(rows, cells=(400, 2000)):
-    """The local Dask cluster: start-up (LocalCluster of 2 worker processes and a Client, until
-    both workers ran a task that imports the sweep module), and a leader-follower 4-D grid of
-    1000 steps per cell in-process against ``--workers 2`` (run_sweep both ways, this process;
-    the cluster time includes its start-up and shutdown)."""
+def bench_cluster(rows, cells=(200, 400, 2000)):
+    """The local Dask cluster: start-up (LocalCluster of 2 worker processes, forked on Linux, and
+    a Client, until both workers ran a task that imports the sweep module), and a
+    leader-follower 4-D grid of 1000 steps per cell in-process against ``--workers 2``
+    (run_sweep both ways, this process; the cluster time includes its start-up and shutdown)."""
     from rfggd_cli.cluster import run_tasks
     from rfggd_cli.config import parse_config
     from rfggd_cli.sweep import run_sweep

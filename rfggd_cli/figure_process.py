@@ -23,7 +23,11 @@ drawing:
 * it ignores SIGINT (Ctrl-C interrupts the command, which then closes the child) and exits
   when the command ends without asking for figures, or dies (its request pipe closes);
 * the command writes ``metrics.json`` only after the figures are drawn, as before, so a child
-  that outlives a killed command never makes a directory look complete.
+  that outlives a killed command never makes a directory look complete;
+* a process forked from the command later (a local Dask worker, :mod:`rfggd_cli.cluster`)
+  closes its copies of the command's pipe ends at once (:func:`_forget_in_forked_child`): the
+  command stays the only writer of the request pipe, so the child still sees its end when the
+  command dies, and a worker never kills or talks to the figure process.
 
 Messages are pickles behind their 8-byte length, over two pipes; both ends are this package's
 own processes. Measured on ``rfggd run configs/car.yaml`` (2 cores): the child's import and the
@@ -214,6 +218,24 @@ def drawing_in_child(enabled: bool = True) -> Iterator[FigureProcess | None]:
         _ACTIVE = previous
         if process is not None:
             process.close()
+
+
+def _forget_in_forked_child() -> None:
+    """In a process forked from the command (not the figure process, forked before the command
+    knows it): close the command's ends of the figure process's pipes and forget it."""
+    global _ACTIVE
+    process, _ACTIVE = _ACTIVE, None
+    if process is not None:
+        for fd in (process._request, process._answer):
+            if fd is not None:
+                with suppress(OSError):
+                    os.close(fd)
+        process._request = process._answer = None
+        process.pid = 0
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_in_forked_child)
 
 
 def draw_figures_early(run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None:

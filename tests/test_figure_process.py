@@ -6,9 +6,14 @@ thread), from a car run directory made here in-process."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import signal
+import subprocess
+import sys
 import textwrap
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -18,7 +23,7 @@ from rfggd_cli.cli import app
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.figure_process import can_fork, drawing_in_child
 from rfggd_cli.plots.redraw import FIGURES, redraw, redraw_ready
-from tests.paths import CONFIGS, run_python
+from tests.paths import CONFIGS, checkout_env, run_python
 
 FIGURE_NAMES = ("trajectory.png", "iterates.png", "tti_vs_iteration.png")
 
@@ -175,6 +180,60 @@ def test_a_command_that_ends_without_figures_kills_and_reaps_the_child(tmp_path)
         {},
     )
     assert out["reaped"]
+
+
+def process_state(pid: int) -> str:
+    """The state letter of process ``pid`` in /proc ('' once it is gone)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return ""
+
+
+def test_a_process_forked_from_the_command_lets_go_of_the_child(tmp_path):
+    """A process forked from the command later (a local Dask worker) closes its copies of the
+    command's pipe ends: the worker cannot talk to the child, and a killed command leaves a
+    child that exits at once, though the worker lives on."""
+    code = textwrap.dedent(
+        """
+        import json, os, signal, sys, time
+        from rfggd_cli import figure_process
+        with figure_process.drawing_in_child() as process:
+            fds = (process._request, process._answer)
+            report_r, report_w = os.pipe()
+            worker = os.fork()
+            if worker == 0:  # the worker: report, then outlive the command
+                open_fds = []
+                for fd in fds:
+                    try:
+                        os.fstat(fd)
+                        open_fds.append(fd)
+                    except OSError:
+                        pass
+                state = {"open": open_fds, "active": figure_process._ACTIVE is not None}
+                os.write(report_w, json.dumps(state).encode())
+                time.sleep(60)
+                os._exit(0)
+            state = json.loads(os.read(report_r, 1000))
+            print(json.dumps({"child": process.pid, "worker": worker, **state}), flush=True)
+            os.kill(os.getpid(), signal.SIGKILL)  # the command dies
+        """
+    )
+    output = tmp_path / "output"
+    with output.open("w") as stdout:  # a file: pipes would stay open while any of them lives
+        res = subprocess.run([sys.executable, "-c", code], stdout=stdout, stderr=subprocess.STDOUT,
+                             env=checkout_env(), timeout=300)  # fmt: skip
+    assert res.returncode == -signal.SIGKILL, output.read_text()
+    out = json.loads(output.read_text())
+    try:
+        assert out["open"] == [] and not out["active"]
+        deadline = time.monotonic() + 10
+        while process_state(out["child"]) not in ("", "Z") and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert process_state(out["child"]) in ("", "Z")  # it saw its request pipe end
+        assert process_state(out["worker"]) not in ("", "Z")  # while the worker lives
+    finally:
+        os.kill(out["worker"], signal.SIGKILL)
 
 
 def test_an_interrupted_wait_for_the_figures_does_not_wait_for_the_drawing(car_run, tmp_path):

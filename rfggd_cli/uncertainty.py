@@ -175,10 +175,12 @@ class Robustness:
     auto_workers: int | None = None  # the local cluster started because the work was large
 
 
-AUTO_DASK_SAMPLE_STEPS = 4_000_000  # closed-loop steps (samples × θs × steps) from which an
-# evaluation without --workers/--scheduler starts a local Dask cluster itself: measured on 2
-# cores, a cluster's start-up and each worker's imports cost ~2 s, repaid from ~2e6 steps of
-# the leader-follower (`make bench`: 1.17x at 2000 cells x 1000 steps)
+AUTO_DASK_SAMPLE_STEPS = 10_000_000  # closed-loop steps (samples × θs × steps) from which an
+# evaluation without --workers/--scheduler starts a local Dask cluster itself. In-process, the
+# samples are solved as one batch on every core, so the cluster pays late even though its
+# forked workers start in ~0.4 s: configs/leader_follower_uncertain.yaml, 3 θs, 2 cores, run
+# both ways in one process: 3e6 steps 0.43 s in-process against 0.57 s on 2 workers, 1.2e7
+# steps 1.33 s against 1.22 s.
 
 
 def auto_workers(config: ExperimentConfig, n_thetas: int, n_chunks: int) -> int | None:

@@ -260,11 +260,11 @@ def test_when_an_evaluation_is_large_enough_for_a_local_cluster(monkeypatch):
     def sized(samples: int):
         return acc(steps=400, mismatch={"M": [1500, 1800]}, samples=samples)
 
-    big = sized(10_000)  # 10 000 samples × 400 steps = 4e6 per θ
-    assert unc.AUTO_DASK_SAMPLE_STEPS == 4_000_000
+    big = sized(25_000)  # 25 000 samples × 400 steps = 1e7 per θ
+    assert unc.AUTO_DASK_SAMPLE_STEPS == 10_000_000
     assert auto_workers(big, 1, 40) == 2
-    assert auto_workers(sized(9_999), 1, 40) is None  # 3 999 600 steps
-    assert auto_workers(sized(5_000), 2, 20) == 2  # two θs: 4e6
+    assert auto_workers(sized(24_999), 1, 40) is None  # 9 999 600 steps
+    assert auto_workers(sized(12_500), 2, 20) == 2  # two θs: 1e7
     assert auto_workers(big, 1, 1) is None  # one chunk: nothing to share
     data = config_to_dict(big)
     data["uncertainty"]["auto_workers"] = False

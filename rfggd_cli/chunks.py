@@ -6,7 +6,9 @@ as it completes its rows are written atomically to ``<dir>/chunk-NNNNN.csv``, so
 resumes from the chunks on disk, and the assembled table has the same bytes whatever computed
 the chunks (a chunk's rows depend on its items only). ``plan.json`` in the same directory ties
 the files to the work (a digest of the config and the chunking), so that a resume never mixes
-chunks of different work.
+chunks of different work. On a cluster with more worker threads than chunks to compute, a
+sweep's chunk runs as several tasks, one piece of its cells each (:func:`split_tasks`), joined
+into the same chunk file: a grid of a few hundred cells in one chunk still uses every worker.
 """
 
 from __future__ import annotations
@@ -67,6 +69,36 @@ def resumed_chunks(directory: Path, n_chunks: int) -> dict[int, list[list[str]]]
     }
 
 
+TASKS_PER_THREAD = 1  # Dask tasks per worker thread a split sweep aims for: each task has a
+# fixed cost (leader-follower, 1000 steps: ~0.09 s per batch, then ~2.1 ms per cell), so two
+# half tasks on one worker cost more than one whole
+MIN_PIECE = 25  # items per task at least: each task rebuilds its config and scenario
+
+
+def pieces(items: Sequence[int], n: int) -> list[list[int]]:
+    """``items`` in at most ``n`` contiguous pieces of nearly equal size (in order, none
+    empty, none below MIN_PIECE items unless there is only one)."""
+    n = max(1, min(n, len(items) // MIN_PIECE))
+    size, extra = divmod(len(items), n)
+    out, start = [], 0
+    for j in range(n):
+        stop = start + size + (j < extra)
+        out.append(list(items[start:stop]))
+        start = stop
+    return out
+
+
+def split_tasks(
+    todo: Sequence[int], split: Callable[[int, int], list[tuple]], threads: int
+) -> dict[tuple[int, int], tuple]:
+    """The Dask tasks ``(chunk, piece): args`` of the chunks ``todo`` on ``threads`` worker
+    threads: each chunk in ``ceil(TASKS_PER_THREAD · threads / len(todo))`` pieces
+    (``split(i, n)``: the args of chunk i's tasks, at most n), so that a grid of fewer chunks
+    than workers still keeps them all busy."""
+    per_chunk = -(-TASKS_PER_THREAD * threads // max(1, len(todo)))
+    return {(i, j): args for i in todo for j, args in enumerate(split(i, per_chunk))}
+
+
 def compute_chunks(
     todo: Sequence[int],
     compute: Callable[[int], list[list[str]]],
@@ -77,17 +109,43 @@ def compute_chunks(
     scheduler: str | None = None,
     workers: int | None = None,
     name: str = "rfggd-chunk",
+    split: Callable[[int, int], list[tuple]] | None = None,
 ) -> None:
     """Compute the chunks ``todo``: in-process with ``compute(i)``, or (``scheduler`` or
-    ``workers``) as Dask tasks ``task(*task_args(i))``; ``finish(i, rows)`` as each completes."""
+    ``workers``) as Dask tasks ``task(*task_args(i))``; ``finish(i, rows)`` as each completes.
+
+    ``split(i, n)``, where a chunk's rows are the rows of its items in order (sweep cells):
+    on Dask, chunk i runs as the tasks ``task(*args)`` for the args ``split(i, n)`` returns
+    (:func:`split_tasks` picks n from the cluster's threads), and its rows are theirs, joined
+    in that order, when the last one completes: the same rows, on every worker."""
     if scheduler is None and workers is None:
         for i in todo:
             finish(i, compute(i))
         return
     from rfggd_cli.cluster import run_tasks
 
-    run_tasks(task, {i: task_args(i) for i in todo}, finish, scheduler=scheduler,
-              workers=workers, name=name)  # fmt: skip
+    if split is None:
+        run_tasks(task, {i: task_args(i) for i in todo}, finish, scheduler=scheduler,
+                  workers=workers, name=name)  # fmt: skip
+        return
+    parts: dict[int, dict[int, list[list[str]]]] = {}
+    expected: dict[int, int] = {}
+
+    def tasks_for(threads: int) -> dict[tuple[int, int], tuple]:
+        tasks = split_tasks(todo, split, threads)
+        for i, _ in tasks:
+            expected[i] = expected.get(i, 0) + 1
+        return tasks
+
+    def piece_done(key: Any, rows: list[list[str]]) -> None:
+        i, j = key
+        got = parts.setdefault(i, {})
+        got[j] = rows
+        if len(got) == expected[i]:
+            del parts[i]
+            finish(i, [row for k in sorted(got) for row in got[k]])
+
+    run_tasks(task, tasks_for, piece_done, scheduler=scheduler, workers=workers, name=name)
 
 
 def save_chunk(directory: Path | None, i: int, header: str, rows: list[list[str]]) -> None:
@@ -97,15 +155,19 @@ def save_chunk(directory: Path | None, i: int, header: str, rows: list[list[str]
 
 
 __all__ = [
+    "MIN_PIECE",
     "PLAN_FILE",
+    "TASKS_PER_THREAD",
     "chunk_path",
     "compute_chunks",
     "digest",
     "lines",
+    "pieces",
     "read_chunk",
     "read_plan",
     "resumed_chunks",
     "save_chunk",
     "split",
+    "split_tasks",
     "write_plan",
 ]

@@ -55,7 +55,7 @@ def local_start_method() -> str:
 
 def run_tasks(
     fn: Callable[..., Any],
-    tasks: Mapping[Hashable, Sequence[Any]],
+    tasks: Mapping[Hashable, Sequence[Any]] | Callable[[int], Mapping[Hashable, Sequence[Any]]],
     on_result: Callable[[Hashable, Any], None],
     *,
     scheduler: str | None = None,
@@ -65,7 +65,9 @@ def run_tasks(
     """Submit ``fn(*args)`` for every ``key: args`` of ``tasks`` to the scheduler at
     ``scheduler`` (``tcp://host:port``) or to a local cluster of ``workers`` processes
     (started with :func:`local_start_method`), and call ``on_result(key, result)`` as each one
-    completes. ConfigError if the scheduler is not there."""
+    completes. ``tasks`` may be a function of the cluster's worker threads (counted once
+    connected), for work that is split to keep every worker busy. ConfigError if the scheduler
+    is not there."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -85,6 +87,8 @@ def run_tasks(
             stack.callback(cluster.close)
             client = Client(cluster)
         with client:
+            if callable(tasks):
+                tasks = tasks(max(1, sum(client.nthreads().values())))
             futures = {
                 client.submit(fn, *args, key=f"{name}-{i}-{run_id}", retries=3, pure=False): key
                 for i, (key, args) in enumerate(tasks.items())

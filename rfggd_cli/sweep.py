@@ -311,6 +311,7 @@ def run_sweep(
             finish,
             scheduler=scheduler,
             workers=workers,
+            split=lambda i, n: [(data, piece) for piece in chunks.pieces(parts[i], n)],
         )
     computed = time.perf_counter()
     rows = [r for i in range(len(parts)) for r in done[i]]

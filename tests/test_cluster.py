@@ -1,7 +1,8 @@
 """The local Dask cluster (:mod:`rfggd_cli.cluster`): on Linux its workers are forked from this
 process, so they start with its modules; a start method the user's Dask configuration names is
-kept; a worker killed mid-run is replaced and every task still answers. Real LocalClusters,
-real worker processes."""
+kept; a worker killed mid-run is replaced and every task still answers. A chunk split over the
+workers (:func:`rfggd_cli.chunks.split_tasks`) is joined into the same rows. Real
+LocalClusters, real worker processes."""
 
 from __future__ import annotations
 
@@ -14,7 +15,10 @@ from pathlib import Path
 import dask
 import pytest
 
+from rfggd_cli.chunks import MIN_PIECE, compute_chunks, pieces, split_tasks
 from rfggd_cli.cluster import START_METHOD_KEY, local_start_method, run_tasks
+from rfggd_cli.config import parse_config
+from rfggd_cli.sweep import run_sweep
 
 MARKER = "rfggd_test_cluster_marker"  # a module that exists in this process only
 ENV = "DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD"
@@ -88,3 +92,73 @@ def test_a_worker_killed_mid_run_is_replaced_and_every_task_answers(tmp_path, mo
     found = answers(killing_its_worker_once, {i: (i, str(flag)) for i in range(6)}, workers=2)
     assert flag.exists()  # a worker was killed
     assert found == {i: i * i for i in range(6)}
+
+
+def test_pieces_are_contiguous_ordered_and_nearly_equal():
+    items = list(range(100, 203))  # 103 items
+    for n in (1, 2, 3, 4):
+        got = pieces(items, n)
+        assert [i for piece in got for i in piece] == items and len(got) == n
+        sizes = [len(piece) for piece in got]
+        assert max(sizes) - min(sizes) <= 1 and min(sizes) >= MIN_PIECE
+    assert len(pieces(items, 10)) == 103 // MIN_PIECE == 4  # none below MIN_PIECE
+    assert pieces(list(range(7)), 3) == [list(range(7))]  # too few to split
+    assert pieces([], 2) == [[]]
+
+
+def test_split_tasks_gives_every_thread_work_and_no_more():
+    def split(i, n):
+        return [(i, piece) for piece in pieces(list(range(i * 100, i * 100 + 100)), n)]
+
+    one = split_tasks([0], split, threads=2)
+    assert sorted(one) == [(0, 0), (0, 1)] and one[0, 0][1] == list(range(50))
+    assert sorted(split_tasks([0, 1, 2], split, threads=2)) == [(0, 0), (1, 0), (2, 0)]
+    assert len(split_tasks([3], split, threads=3)) == 3
+
+
+def rows_with_pid(items: list[int]) -> list[list[str]]:
+    return [[str(i), str(os.getpid())] for i in items]
+
+
+def test_a_chunk_split_over_the_workers_is_joined_in_order(monkeypatch):
+    monkeypatch.delenv(ENV, raising=False)
+    items = list(range(60))
+    finished: dict[int, list[list[str]]] = {}
+    compute_chunks(
+        [0],
+        lambda i: rows_with_pid(items),
+        rows_with_pid,
+        lambda i: (items,),
+        finished.__setitem__,
+        workers=2,
+        split=lambda i, n: [(piece,) for piece in pieces(items, n)],
+    )
+    rows = finished[0]
+    assert [int(r[0]) for r in rows] == items  # the chunk's rows, in order
+    first, second = {r[1] for r in rows[:30]}, {r[1] for r in rows[30:]}
+    assert len(first) == len(second) == 1 and first != second  # two tasks, two workers
+
+
+def test_a_one_chunk_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, monkeypatch):
+    monkeypatch.delenv(ENV, raising=False)
+    cfg = parse_config(
+        {
+            "scenario": "car",
+            "dt": 0.01,
+            "steps": 150,
+            "sweep": {
+                "axes": {
+                    "a": {"start": 0.1, "stop": 5.0, "num": 8},
+                    "b": {"start": 0.1, "stop": 5.0, "num": 8},
+                }
+            },
+        }
+    )
+    assert cfg.sweep.n_cells() == 64 < cfg.sweep.chunk_size  # one chunk, split in two tasks
+    local = run_sweep(cfg, out_dir=tmp_path / "local")
+    dask_run = run_sweep(cfg, out_dir=tmp_path / "workers", workers=2)
+    assert dask_run.rows == local.rows
+    for name in ("heatmap.csv", "chunks/chunk-00000.csv"):
+        assert (tmp_path / "workers" / name).read_bytes() == (
+            tmp_path / "local" / name
+        ).read_bytes()

@@ -122,6 +122,8 @@ def compute_chunks(
         for i in todo:
             finish(i, compute(i))
         return
+    if not todo:  # a resumed job with every chunk on disk: no cluster to start
+        return
     from rfggd_cli.cluster import run_tasks
 
     if split is None:

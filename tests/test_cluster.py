@@ -139,21 +139,25 @@ def test_a_chunk_split_over_the_workers_is_joined_in_order(monkeypatch):
     assert len(first) == len(second) == 1 and first != second  # two tasks, two workers
 
 
-def test_a_one_chunk_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, monkeypatch):
-    monkeypatch.delenv(ENV, raising=False)
-    cfg = parse_config(
+def car_grid(num: int = 8):
+    return parse_config(
         {
             "scenario": "car",
             "dt": 0.01,
             "steps": 150,
             "sweep": {
                 "axes": {
-                    "a": {"start": 0.1, "stop": 5.0, "num": 8},
-                    "b": {"start": 0.1, "stop": 5.0, "num": 8},
+                    "a": {"start": 0.1, "stop": 5.0, "num": num},
+                    "b": {"start": 0.1, "stop": 5.0, "num": num},
                 }
             },
         }
     )
+
+
+def test_a_one_chunk_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, monkeypatch):
+    monkeypatch.delenv(ENV, raising=False)
+    cfg = car_grid()
     assert cfg.sweep.n_cells() == 64 < cfg.sweep.chunk_size  # one chunk, split in two tasks
     local = run_sweep(cfg, out_dir=tmp_path / "local")
     dask_run = run_sweep(cfg, out_dir=tmp_path / "workers", workers=2)
@@ -162,3 +166,17 @@ def test_a_one_chunk_sweep_on_two_workers_writes_the_in_process_bytes(tmp_path, 
         assert (tmp_path / "workers" / name).read_bytes() == (
             tmp_path / "local" / name
         ).read_bytes()
+
+
+def test_a_resumed_sweep_with_every_chunk_on_disk_starts_no_cluster(tmp_path, monkeypatch):
+    import rfggd_cli.cluster
+
+    cfg = car_grid()
+    first = run_sweep(cfg, out_dir=tmp_path)
+    before = (tmp_path / "heatmap.csv").read_bytes()
+    started: list[tuple] = []
+    monkeypatch.setattr(rfggd_cli.cluster, "run_tasks", lambda *args, **kw: started.append(args))
+    again = run_sweep(cfg, out_dir=tmp_path, resume=True, workers=2)
+    assert started == []  # nothing left to compute: no cluster
+    assert (again.metrics["computed_chunks"], again.metrics["resumed_chunks"]) == (0, 1)
+    assert again.rows == first.rows and (tmp_path / "heatmap.csv").read_bytes() == before

@@ -450,7 +450,9 @@ def bench_cluster(rows, cells=(200, 400, 2000)):
     """The local Dask cluster: start-up (LocalCluster of 2 worker processes, forked on Linux, and
     a Client, until both workers ran a task that imports the sweep module), and a
     leader-follower 4-D grid of 1000 steps per cell in-process against ``--workers 2``
-    (run_sweep both ways, this process; the cluster time includes its start-up and shutdown)."""
+    (run_sweep both ways, this process; the cluster time includes its start-up and shutdown).
+    The grids have the default chunk size: in-process, each is one batch whose QPs are solved
+    on both cores; on the cluster, its chunk is split over the two workers."""
     from rfggd_cli.cluster import run_tasks
     from rfggd_cli.config import parse_config
     from rfggd_cli.sweep import run_sweep
@@ -479,8 +481,7 @@ def bench_cluster(rows, cells=(200, 400, 2000)):
                     "alpha1": {"values": np.geomspace(0.05, 2.0, 5).tolist()},
                     "alpha2": {"values": [0.1, 0.15]},
                     "alpha3": {"values": a3},
-                },
-                "chunk_size": 250,
+                },  # the default chunk_size (2500): one chunk, split over the workers
             },
         }
         cfg = parse_config(data)

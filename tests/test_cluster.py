@@ -13,6 +13,7 @@ import types
 from pathlib import Path
 
 import dask
+import numpy as np
 import pytest
 
 from rfggd_cli.chunks import MIN_PIECE, compute_chunks, pieces, split_tasks
@@ -180,3 +181,41 @@ def test_a_resumed_sweep_with_every_chunk_on_disk_starts_no_cluster(tmp_path, mo
     assert started == []  # nothing left to compute: no cluster
     assert (again.metrics["computed_chunks"], again.metrics["resumed_chunks"]) == (0, 1)
     assert again.rows == first.rows and (tmp_path / "heatmap.csv").read_bytes() == before
+
+
+def kernel_thread_limit() -> int | None:
+    from rfggd_cli.qp import _kernels
+
+    return _kernels._THREAD_LIMIT
+
+
+@linux
+def test_forked_workers_share_the_cores_for_their_batches(monkeypatch):
+    """Each of n local workers batches on cores // n threads (two workers with two threads each
+    on two cores were slower than one each); the limit ends with the cluster."""
+    from rfggd_cli.qp import _kernels
+
+    monkeypatch.delenv(ENV, raising=False)
+    monkeypatch.delenv("NUMBA_THREADING_LAYER", raising=False)
+    found = answers(kernel_thread_limit, {0: (), 1: ()}, workers=2)
+    assert found == {0: max(1, (os.cpu_count() or 1) // 2), 1: max(1, (os.cpu_count() or 1) // 2)}
+    assert _kernels._THREAD_LIMIT is None
+
+
+def test_a_thread_limit_changes_no_bit_of_a_batch():
+    from rfggd_cli.qp import _kernels
+
+    rng = np.random.default_rng(3)
+    B, n, p = 300, 3, 4  # above the parallel threshold (256)
+    P = np.broadcast_to(np.diag([2.0, 2.0, 200.0]), (B, n, n)).copy()
+    q, G, h = rng.normal(size=(B, n)), rng.normal(size=(B, p, n)), rng.random((B, p)) + 0.1
+    A, b = np.zeros((B, 0, n)), np.zeros((B, 0))
+    free = _kernels.solve_batch(P, q, G, h, A, b)
+    for limit in (1, 2):
+        previous = _kernels.limit_threads(limit)
+        try:
+            limited = _kernels.solve_batch(P, q, G, h, A, b)
+        finally:
+            _kernels.limit_threads(previous)
+        for x, y in zip(free, limited, strict=True):
+            np.testing.assert_array_equal(x, y)

@@ -478,6 +478,19 @@ def _solve_parallel(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer
             )
 
 
+_THREAD_LIMIT: int | None = None  # threads of the parallel kernel here (None: numba's own)
+
+
+def limit_threads(n: int | None) -> int | None:
+    """Run batches on at most ``n`` threads in this process, and in the processes forked from
+    it while the limit holds (local Dask workers, which share the machine's cores: two workers
+    with two threads each on two cores took 2.4 s for what one thread each did in 1.7 s);
+    ``n`` = 1 solves serially, None lifts the limit. Returns the previous limit."""
+    global _THREAD_LIMIT
+    previous, _THREAD_LIMIT = _THREAD_LIMIT, n
+    return previous
+
+
 def solve_batch(
     P, q, G, h, A, b, *, max_outer: int = 200, parallel_threshold: int = 256, act_tol: float = 1e-9
 ):
@@ -496,7 +509,10 @@ def solve_batch(
     act = np.zeros((B, p), dtype=np.bool_)
     status = np.empty(B, dtype=np.int8)
     detail = np.empty(B, dtype=np.int8)
-    if B >= parallel_threshold:
+    limit = _THREAD_LIMIT
+    if B >= parallel_threshold and (limit is None or limit > 1):
+        if limit is not None:
+            numba.set_num_threads(min(limit, numba.config.NUMBA_NUM_THREADS))
         _solve_parallel(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer, 16, act_tol)
         bad = int(np.count_nonzero(status))
     else:

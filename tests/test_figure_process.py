@@ -58,6 +58,12 @@ def in_child(script: str, run_dir: Path, metrics: dict) -> dict:
         from rfggd_cli.figure_process import draw_figures, draw_figures_early, drawing_in_child
         run_dir, metrics = Path(sys.argv[1]), json.loads(sys.argv[2])
         out = {}
+        def reaped(pid):  # the child is gone and waited for: no process of that pid is left
+            try:
+                os.waitpid(pid, os.WNOHANG)
+                return False
+            except ChildProcessError:
+                return True
         """
         )
         + textwrap.dedent(script)
@@ -79,11 +85,7 @@ out["paths"] = [str(p) for p in paths]
 out["matplotlib_after"] = "matplotlib" in sys.modules
 from rfggd_cli.plots import drawn
 out["drawn_titles"] = [drawn(p)["axes"][0]["title"] for p in paths]
-try:
-    os.waitpid(pid, os.WNOHANG)
-    out["reaped"] = False
-except ChildProcessError:
-    out["reaped"] = True
+out["reaped"] = reaped(pid)
 """
 
 
@@ -170,11 +172,7 @@ def test_a_command_that_ends_without_figures_kills_and_reaps_the_child(tmp_path)
         """
         with drawing_in_child() as process:
             pid = process.pid
-        try:
-            os.waitpid(pid, os.WNOHANG)
-            out["reaped"] = False
-        except ChildProcessError:
-            out["reaped"] = True
+        out["reaped"] = reaped(pid)
         """,
         tmp_path,
         {},
@@ -252,11 +250,7 @@ def test_an_interrupted_wait_for_the_figures_does_not_wait_for_the_drawing(car_r
                 draw_figures(run_dir, metrics)
         except KeyboardInterrupt:
             out["interrupted"] = True
-        try:
-            os.waitpid(pid, os.WNOHANG)
-            out["reaped"] = False
-        except ChildProcessError:
-            out["reaped"] = True
+        out["reaped"] = reaped(pid)
         """,
         run_dir,
         metrics_of(car_run),

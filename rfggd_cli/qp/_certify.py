@@ -2,8 +2,8 @@ r"""Checks that every answer of the fast kernel must pass before it is reported 
 
 Problem: min ½zᵀPz + qᵀz s.t. G z ≤ h, A z = b (rows with h_i = +∞ are no constraint).
 
-**Optimal** — KKT residual (:func:`kkt_residual`) at most ``KKT_TOL = 1e-9``. It is the largest
-of four relative residuals of (z, λ, ν):
+**Optimal** — KKT residual (:func:`kkt_residual`) at most ``KKT_TOL = 1e-9``
+(:mod:`rfggd_cli.qp.status`). It is the largest of four relative residuals of (z, λ, ν):
 
 * stationarity ‖Pz + q + Gᵀλ + Aᵀν‖∞ / (1 + max(‖Pz‖∞, ‖q‖∞, ‖Gᵀλ‖∞, ‖Aᵀν‖∞)), with P
   read as its symmetric part ½(P + Pᵀ) (the objective only sees that part);
@@ -37,7 +37,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-KKT_TOL = 1e-9
 FARKAS_RADIUS = 1e6
 _U = 2.220446049250313e-16
 

@@ -46,9 +46,9 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "workqueue"
 
 from rfggd_cli.qp._active_set import dual_active_set, row_tol
-from rfggd_cli.qp._certify import KKT_TOL, is_recession_descent, kkt_residual
+from rfggd_cli.qp._certify import is_recession_descent, kkt_residual
 from rfggd_cli.qp._linalg import cholesky, inverse_transpose_lower, lu_solve_inplace
-from rfggd_cli.qp.status import QPDetail, QPStatus
+from rfggd_cli.qp.status import KKT_TOL, QPDetail, QPStatus
 
 # plain ints for the compiled code (numba freezes module-level ints as constants)
 OPTIMAL = int(QPStatus.OPTIMAL)

@@ -25,6 +25,10 @@ Backends and dispatch (``sol.backend``, ``sol.detail`` per problem)
   3–5 s (the kernel's cost grows like n²(n + p + m), Clarabel's like (n + p + m)³ on dense
   data, so dense problems of any size stay on the kernel); sparse data, 300 × 600 at 2%
   0.16 s vs 0.04 s, 500 × 1000 at 1% 1.5 s vs 0.09 s.
+* One variable and no equalities (the car): a process that has not loaded the kernel solves
+  large batches of them with the NumPy closed form (:mod:`rfggd_cli.qp._closed_form`, the
+  kernel's answers bit for bit) instead of paying numba's ~0.5 s start-up
+  (:func:`_closed_form_serves`).
 * Every answer of the kernel is verified before it is reported (:mod:`rfggd_cli.qp._certify`):
   ``optimal`` needs a KKT residual ≤ 1e-9, ``infeasible`` a Farkas certificate that passes its
   float64 check. A problem the kernel cannot settle that way (not converged, uncertified
@@ -41,12 +45,13 @@ Backends and dispatch (``sol.backend``, ``sol.detail`` per problem)
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
-from rfggd_cli.qp import _certify, _kernels
-from rfggd_cli.qp.status import BACKEND_NAMES, QPDetail, QPStatus, labels
+from rfggd_cli.qp import _closed_form
+from rfggd_cli.qp.status import BACKEND_NAMES, KKT_TOL, QPDetail, QPStatus, labels
 
 BACKENDS = ("fast", "clarabel")
 DENSE_MAX_WORK = 40_000
@@ -161,10 +166,15 @@ def solve_batch(
     p, me = h.shape[1], b.shape[1]
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
-    if backend == "fast" and not _large_and_sparse(P, G, A, n, p, me):
-        z, lam, nu, act, status, detail, bad = _kernels.solve_batch(
-            P, q, G, h, A, b, act_tol=ACT_TOL["fast"]
-        )
+    fast = None
+    if backend == "fast" and _closed_form_serves(B, n, me):
+        fast = _closed_form.solve_batch(P, q, G, h, act_tol=ACT_TOL["fast"])
+    elif backend == "fast" and not _large_and_sparse(P, G, A, n, p, me):
+        from rfggd_cli.qp import _kernels  # numba: imported where a batch needs it
+
+        fast = _kernels.solve_batch(P, q, G, h, A, b, act_tol=ACT_TOL["fast"])
+    if fast is not None:
+        z, lam, nu, act, status, detail, bad = fast
         if not bad:
             return ArraySolution(z, lam, nu, status, act, detail)
         redo = np.flatnonzero((status == QPStatus.FAILED) & np.isin(detail, _FALLBACK))
@@ -188,6 +198,29 @@ def solve_batch(
     return sol
 
 
+CLOSED_FORM_MIN_BATCH = 256  # problems per batch from which the closed form may serve
+CLOSED_FORM_BUDGET = 1_500_000  # problems it serves before the kernel is loaded after all
+_served = 0  # problems the closed form has served in this process
+
+
+def _closed_form_serves(B: int, n: int, me: int) -> bool:
+    """Whether a batch of one-variable problems without equalities goes to the NumPy closed
+    form (:mod:`rfggd_cli.qp._closed_form`, the kernel's answers bit for bit) rather than the
+    compiled kernel: only while this process has not loaded the kernel, for batches of at
+    least CLOSED_FORM_MIN_BATCH, and for CLOSED_FORM_BUDGET problems in all. Loading the
+    kernel costs a fresh process ~0.5 s (numba's import and first call) and the closed form
+    ~0.37 µs more per problem (B = 10 000: 4.8 ms against 1.1 ms), so a process whose
+    problems all have this shape (``rfggd sweep`` of the car: 1.5e6 of them) is done sooner
+    without numba, and one that solves more, or small batches, loads the kernel."""
+    global _served
+    if n != 1 or me != 0 or "rfggd_cli.qp._kernels" in sys.modules:
+        return False
+    if (B < CLOSED_FORM_MIN_BATCH and not _served) or _served + B > CLOSED_FORM_BUDGET:
+        return False  # small batches first (RFGGD's): the kernel; or the budget is spent
+    _served += B
+    return True
+
+
 def _large_and_sparse(P, G, A, n: int, p: int, me: int) -> bool:
     """The size dispatch of the module docstring (one decision per batch: shapes are shared)."""
     if n * (p + me) <= DENSE_MAX_WORK:
@@ -198,6 +231,8 @@ def _large_and_sparse(P, G, A, n: int, p: int, me: int) -> bool:
 
 def _settle_with_clarabel(sol: ArraySolution, k: int, P, q, G, h, A, b) -> None:
     """Solve problem k with Clarabel, verify, polish; write into row k of ``sol``."""
+    from rfggd_cli.qp import _certify, _kernels  # numba, like the fast path: when used
+
     sol.backend_codes[k] = CLARABEL
     st, det = _kernels._data_check(P, q, G, h, A, b)
     if st >= 0:  # not solvable data: same verdict as the fast path
@@ -215,7 +250,7 @@ def _settle_with_clarabel(sol: ArraySolution, k: int, P, q, G, h, A, b) -> None:
         res1 = np.inf
         if polished is not None:
             res1 = _certify.kkt_residual(P, q, G, h, A, b, *polished)
-        if res1 <= _certify.KKT_TOL:
+        if res1 <= KKT_TOL:
             z, lam, nu = polished
             act = lam > ACT_TOL["fast"] * max(1.0, lam.max(initial=0.0))
             sol.notes[k] = f"clarabel: optimal (polished, KKT residual {res1:.1e})"

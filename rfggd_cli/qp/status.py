@@ -85,3 +85,7 @@ CLARABEL_DETAILS = (
     QPDetail.REQUESTED,
 )
 BACKEND_NAMES = np.array(["fast", "clarabel", "none"])
+
+# an answer is ``optimal`` only with a KKT residual at most this (:mod:`rfggd_cli.qp._certify`
+# defines the residual; kept here so that the closed-form path needs no numba)
+KKT_TOL = 1e-9

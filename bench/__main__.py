@@ -394,6 +394,7 @@ def bench_sweep_command(rows, n=100):
     axes = [f"sweep.axes.a.num={n}", f"sweep.axes.b.num={n}"]
     cfg = load_config(root / "configs" / "car.yaml", axes)
     t_in = _median_time(lambda: run_sweep(cfg), 3)
+    path = "the kernel" if "rfggd_cli.qp._kernels" in sys.modules else "the closed form"
     exe = str(Path(sys.executable).with_name("rfggd"))
     computes, walls = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -412,10 +413,10 @@ def bench_sweep_command(rows, n=100):
             f"rfggd sweep car {n}x{n}x150: compute in metrics.json (median of 3)",
             t_cmd,
             f"<= 1.3x in-process: {t_cmd / t_in:.2f}x",
-            f"run_sweep in this process {t_in:.3f} s; the command's wall_seconds "
-            f"{wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s; numba's first "
-            f"compiled call in a fresh process {load:.2f} s (in the command's compute; without "
-            f"it {(t_cmd - load) / t_in:.2f}x)",
+            f"run_sweep in this process {t_in:.3f} s (QPs by {path}); the command's "
+            f"wall_seconds {wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s; "
+            f"numba's first compiled call in a fresh process {load:.2f} s (the command solves "
+            "the car's one-variable QPs in closed form, without numba)",
         )
     )
 

@@ -107,14 +107,16 @@ def test_fallback_to_clarabel_is_reported_in_the_detail(monkeypatch):
     probs = [random_problem(rng, 3, 5, "qp") for _ in range(3)]
     P, q, G, h = (np.stack([pr[k] for pr in probs]) for k in range(4))
     A, b = np.zeros((3, 0, 3)), np.zeros((3, 0))
-    real = batch._kernels.solve_batch
+    from rfggd_cli.qp import _kernels  # batch imports it where a batch needs it
+
+    real = _kernels.solve_batch
 
     def flaky(*args, **kw):
         z, lam, nu, act, status, detail, bad = real(*args, **kw)
         status[1], detail[1] = QPStatus.FAILED, QPDetail.UNCERTIFIED
         return z, lam, nu, act, status, detail, bad + 1
 
-    monkeypatch.setattr(batch._kernels, "solve_batch", flaky)
+    monkeypatch.setattr(_kernels, "solve_batch", flaky)
     sol = batch.solve_batch(P, q, G, h, A, b)
     assert sol.status.tolist() == ["optimal"] * 3
     assert sol.backend.tolist() == ["fast", "clarabel", "fast"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -116,8 +117,9 @@ def compute_chunks(
 
     ``split(i, n)``, where a chunk's rows are the rows of its items in order (sweep cells):
     on Dask, chunk i runs as the tasks ``task(*args)`` for the args ``split(i, n)`` returns
-    (:func:`split_tasks` picks n from the cluster's threads), and its rows are theirs, joined
-    in that order, when the last one completes: the same rows, on every worker."""
+    (:func:`split_tasks` picks n from the cluster's threads; without ``split``, one task of
+    ``task_args(i)``), and its rows are theirs, joined in that order, when the last one
+    completes: the same rows, on every worker."""
     if scheduler is None and workers is None:
         for i in todo:
             finish(i, compute(i))
@@ -126,17 +128,14 @@ def compute_chunks(
         return
     from rfggd_cli.cluster import run_tasks
 
-    if split is None:
-        run_tasks(task, {i: task_args(i) for i in todo}, finish, scheduler=scheduler,
-                  workers=workers, name=name)  # fmt: skip
-        return
+    if split is None:  # every chunk one task
+        split = lambda i, n: [task_args(i)]  # noqa: E731
     parts: dict[int, dict[int, list[list[str]]]] = {}
-    expected: dict[int, int] = {}
+    expected: Counter[int] = Counter()
 
     def tasks_for(threads: int) -> dict[tuple[int, int], tuple]:
         tasks = split_tasks(todo, split, threads)
-        for i, _ in tasks:
-            expected[i] = expected.get(i, 0) + 1
+        expected.update(i for i, _ in tasks)
         return tasks
 
     def piece_done(key: Any, rows: list[list[str]]) -> None:

@@ -79,14 +79,14 @@ def run_tasks(
             except (OSError, TimeoutError) as exc:
                 raise ConfigError(f"--scheduler: cannot reach {scheduler}: {exc}") from None
         else:
-            from rfggd_cli.qp import _kernels
+            from rfggd_cli.qp import threads
 
             # for the cluster's whole life: a worker restarted after a loss starts the same way
             stack.enter_context(dask.config.set({START_METHOD_KEY: local_start_method()}))
             # the workers share the cores: each batches on its share (inherited when forked,
             # read by numba at import when spawned)
             share = max(1, (os.cpu_count() or 1) // (workers or os.cpu_count() or 1))
-            stack.callback(_kernels.limit_threads, _kernels.limit_threads(share))
+            stack.callback(threads.limit_threads, threads.limit_threads(share))
             cluster = LocalCluster(
                 n_workers=workers,
                 threads_per_worker=1,

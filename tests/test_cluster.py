@@ -184,26 +184,26 @@ def test_a_resumed_sweep_with_every_chunk_on_disk_starts_no_cluster(tmp_path, mo
 
 
 def kernel_thread_limit() -> int | None:
-    from rfggd_cli.qp import _kernels
+    from rfggd_cli.qp import threads
 
-    return _kernels._THREAD_LIMIT
+    return threads.thread_limit()
 
 
 @linux
 def test_forked_workers_share_the_cores_for_their_batches(monkeypatch):
     """Each of n local workers batches on cores // n threads (two workers with two threads each
     on two cores were slower than one each); the limit ends with the cluster."""
-    from rfggd_cli.qp import _kernels
+    from rfggd_cli.qp import threads
 
     monkeypatch.delenv(ENV, raising=False)
     monkeypatch.delenv("NUMBA_THREADING_LAYER", raising=False)
     found = answers(kernel_thread_limit, {0: (), 1: ()}, workers=2)
     assert found == {0: max(1, (os.cpu_count() or 1) // 2), 1: max(1, (os.cpu_count() or 1) // 2)}
-    assert _kernels._THREAD_LIMIT is None
+    assert threads.thread_limit() is None
 
 
 def test_a_thread_limit_changes_no_bit_of_a_batch():
-    from rfggd_cli.qp import _kernels
+    from rfggd_cli.qp import _kernels, threads
 
     rng = np.random.default_rng(3)
     B, n, p = 300, 3, 4  # above the parallel threshold (256)
@@ -212,10 +212,10 @@ def test_a_thread_limit_changes_no_bit_of_a_batch():
     A, b = np.zeros((B, 0, n)), np.zeros((B, 0))
     free = _kernels.solve_batch(P, q, G, h, A, b)
     for limit in (1, 2):
-        previous = _kernels.limit_threads(limit)
+        previous = threads.limit_threads(limit)
         try:
             limited = _kernels.solve_batch(P, q, G, h, A, b)
         finally:
-            _kernels.limit_threads(previous)
+            threads.limit_threads(previous)
         for x, y in zip(free, limited, strict=True):
             np.testing.assert_array_equal(x, y)

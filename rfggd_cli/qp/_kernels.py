@@ -45,6 +45,7 @@ from numba import njit, prange
 if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "workqueue"
 
+from rfggd_cli.qp import threads
 from rfggd_cli.qp._active_set import dual_active_set, row_tol
 from rfggd_cli.qp._certify import is_recession_descent, kkt_residual
 from rfggd_cli.qp._linalg import cholesky, inverse_transpose_lower, lu_solve_inplace
@@ -478,19 +479,6 @@ def _solve_parallel(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer
             )
 
 
-_THREAD_LIMIT: int | None = None  # threads of the parallel kernel here (None: numba's own)
-
-
-def limit_threads(n: int | None) -> int | None:
-    """Run batches on at most ``n`` threads in this process, and in the processes forked from
-    it while the limit holds (local Dask workers, which share the machine's cores: two workers
-    with two threads each on two cores took 2.4 s for what one thread each did in 1.7 s);
-    ``n`` = 1 solves serially, None lifts the limit. Returns the previous limit."""
-    global _THREAD_LIMIT
-    previous, _THREAD_LIMIT = _THREAD_LIMIT, n
-    return previous
-
-
 def solve_batch(
     P, q, G, h, A, b, *, max_outer: int = 200, parallel_threshold: int = 256, act_tol: float = 1e-9
 ):
@@ -509,7 +497,7 @@ def solve_batch(
     act = np.zeros((B, p), dtype=np.bool_)
     status = np.empty(B, dtype=np.int8)
     detail = np.empty(B, dtype=np.int8)
-    limit = _THREAD_LIMIT
+    limit = threads.thread_limit()  # local Dask workers batch on their share of the cores
     if B >= parallel_threshold and (limit is None or limit > 1):
         if limit is not None:
             numba.set_num_threads(min(limit, numba.config.NUMBA_NUM_THREADS))

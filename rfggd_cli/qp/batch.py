@@ -206,12 +206,13 @@ _served = 0  # problems the closed form has served in this process
 def _closed_form_serves(B: int, n: int, me: int) -> bool:
     """Whether a batch of one-variable problems without equalities goes to the NumPy closed
     form (:mod:`rfggd_cli.qp._closed_form`, the kernel's answers bit for bit) rather than the
-    compiled kernel: only while this process has not loaded the kernel, for batches of at
-    least CLOSED_FORM_MIN_BATCH, and for CLOSED_FORM_BUDGET problems in all. Loading the
-    kernel costs a fresh process ~0.5 s (numba's import and first call) and the closed form
-    ~0.37 µs more per problem (B = 10 000: 4.8 ms against 1.1 ms), so a process whose
-    problems all have this shape (``rfggd sweep`` of the car: 1.5e6 of them) is done sooner
-    without numba, and one that solves more, or small batches, loads the kernel."""
+    compiled kernel: only while this process has not loaded the kernel, from a first batch of
+    at least CLOSED_FORM_MIN_BATCH on (a sweep's batches then shrink as its cells fail; a
+    first small batch, RFGGD's, loads the kernel), and for CLOSED_FORM_BUDGET problems in
+    all. Loading the kernel costs a fresh process ~0.5 s (numba's import and first call) and
+    the closed form ~0.37 µs more per problem (B = 10 000: 4.8 ms against 1.1 ms), so a
+    process whose problems all have this shape (``rfggd sweep`` of the car: 1.5e6 of them) is
+    done sooner without numba, and one that solves more, or small batches, loads the kernel."""
     global _served
     if n != 1 or me != 0 or "rfggd_cli.qp._kernels" in sys.modules:
         return False

@@ -26,8 +26,8 @@ Backends and dispatch (``sol.backend``, ``sol.detail`` per problem)
   data, so dense problems of any size stay on the kernel); sparse data, 300 × 600 at 2%
   0.16 s vs 0.04 s, 500 × 1000 at 1% 1.5 s vs 0.09 s.
 * One variable and no equalities (the car): a process that has not loaded the kernel solves
-  large batches of them with the NumPy closed form (:mod:`rfggd_cli.qp._closed_form`, the
-  kernel's answers bit for bit) instead of paying numba's ~0.5 s start-up
+  them with the NumPy closed form (:mod:`rfggd_cli.qp._closed_form`, the kernel's answers bit
+  for bit) for as long as that costs less than numba's ~0.5 s start-up
   (:func:`_closed_form_serves`).
 * Every answer of the kernel is verified before it is reported (:mod:`rfggd_cli.qp._certify`):
   ``optimal`` needs a KKT residual ≤ 1e-9, ``infeasible`` a Farkas certificate that passes its
@@ -198,27 +198,36 @@ def solve_batch(
     return sol
 
 
-CLOSED_FORM_MIN_BATCH = 256  # problems per batch from which the closed form may serve
-CLOSED_FORM_BUDGET = 1_500_000  # problems it serves before the kernel is loaded after all
-_served = 0  # problems the closed form has served in this process
+# The kernel's start-up and the closed form's extra cost, in seconds, measured on 2 cores
+# (the docstring of _closed_form_serves)
+KERNEL_START_SECONDS = 0.5  # numba's import and first call, in a fresh process
+CLOSED_FORM_EXCESS = (85e-6, 0.3e-6)  # the closed form's extra time per batch, per problem
+_excess = 0.0  # the closed form's estimated extra time so far in this process, seconds
 
 
 def _closed_form_serves(B: int, n: int, me: int) -> bool:
     """Whether a batch of one-variable problems without equalities goes to the NumPy closed
     form (:mod:`rfggd_cli.qp._closed_form`, the kernel's answers bit for bit) rather than the
-    compiled kernel: only while this process has not loaded the kernel, from a first batch of
-    at least CLOSED_FORM_MIN_BATCH on (a sweep's batches then shrink as its cells fail; a
-    first small batch, RFGGD's, loads the kernel), and for CLOSED_FORM_BUDGET problems in
-    all. Loading the kernel costs a fresh process ~0.5 s (numba's import and first call) and
-    the closed form ~0.37 µs more per problem (B = 10 000: 4.8 ms against 1.1 ms), so a
-    process whose problems all have this shape (``rfggd sweep`` of the car: 1.5e6 of them) is
-    done sooner without numba, and one that solves more, or small batches, loads the kernel."""
-    global _served
+    compiled kernel.
+
+    The kernel is faster once loaded, but loading it costs a fresh process
+    KERNEL_START_SECONDS (numba's import and first call). So this is a rent-or-buy rule: the
+    closed form serves while this process has not loaded the kernel, and while its estimated
+    extra time so far, batch by batch CLOSED_FORM_EXCESS = 85 µs + 0.3 µs per problem (B = 1:
+    85 µs against 3 µs; B = 10 000: 4.5 ms against 1.6 ms), stays within the kernel's
+    start-up; the batch that would pass it loads the kernel, which then serves every batch.
+    So a process pays at most about twice what the better of the two would have cost it:
+    ``rfggd run configs/car.yaml`` (~800 single QPs and a 60 × 60 heatmap) and ``rfggd sweep``
+    of the car (1.5e6 problems in ~150 batches) run without numba; a process with more
+    problems loads the kernel on the way, and its answers have the same bits."""
+    global _excess
     if n != 1 or me != 0 or "rfggd_cli.qp._kernels" in sys.modules:
         return False
-    if (B < CLOSED_FORM_MIN_BATCH and not _served) or _served + B > CLOSED_FORM_BUDGET:
-        return False  # small batches first (RFGGD's): the kernel; or the budget is spent
-    _served += B
+    per_batch, per_problem = CLOSED_FORM_EXCESS
+    cost = per_batch + per_problem * B
+    if _excess + cost > KERNEL_START_SECONDS:
+        return False  # rented long enough: the kernel from now on
+    _excess += cost
     return True
 
 

@@ -14,6 +14,23 @@ weights of the limiting constraints.
 Rows with h_j = +∞ are no constraint (s_j = 0, never limiting); a row with h_j = −∞ needs an
 infinite slack: s_j = +∞, limiting, and the rest is diagnosed without it.
 
+One variable and no equalities (the car's QP, and every scenario with one input once its CLF
+rows are set aside): the slack problem is min_z f(z), f(z) = Σ_j (g_j z − h_j)₊², solved exactly
+by :func:`one_variable_slacks` instead of the QP kernel (so such a process needs no numba). Its
+derivative φ(z) = ½ f'(z) = Σ_j g_j (g_j z − h_j)₊ is continuous, piecewise linear and
+nondecreasing, with kinks at the breakpoints c_j = h_j/g_j (g_j ≠ 0). The minimisers are the
+zeros of φ:
+
+* lo = max_{g_j<0} c_j ≤ hi = min_{g_j>0} c_j: every z in [lo, hi] (s_j = 0 where g_j ≠ 0); z* is
+  the one of least norm, the projection of 0 on [lo, hi];
+* lo > hi: a single z* in (hi, lo). On the segment between consecutive breakpoints where φ
+  changes sign the violated rows J are fixed (g_j > 0 with c_j at or left of it, g_j < 0 with
+  c_j at or right of it) and φ(z) = z Σ_J g_j² − Σ_J g_j h_j, so z* = Σ_J g_j h_j / Σ_J g_j².
+
+Rows with g_j = 0 keep s_j = (−h_j)₊ wherever z is. Both solvers give the same slacks up to
+rounding (``tests/qp/test_diagnose.py``); the QP kernel's z* for [lo, hi] is another point of
+it.
+
 ``diagnose_arrays`` is NumPy-only (no torch import); ``diagnose_infeasibility`` is the same on
 torch tensors.
 """
@@ -26,6 +43,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rfggd_cli.qp.batch import solve_batch
+from rfggd_cli.qp.status import QPStatus, labels
 
 if TYPE_CHECKING:
     import torch
@@ -80,6 +98,48 @@ def slack_problem(
     return P, q, Gs, hs, As, np.ascontiguousarray(b, dtype=np.float64)
 
 
+def one_variable_slacks(g: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The minimum-slack problem of g_j z ≤ h_j (g (B, p), h (B, p), no h_j = −∞) over one
+    variable, exactly (module docstring): w = (z*, s*) (B, 1 + p) and the status labels (B,),
+    ``failed`` with w NaN where g is not finite or h is NaN (as the QP kernel reports them)."""
+    B = g.shape[0]
+    failed = ~np.isfinite(g).all(axis=1) | np.isnan(h).any(axis=1)
+    g, h = np.where(failed[:, None], 0.0, g), np.where(failed[:, None], 0.0, h)
+    live = (g != 0.0) & (h < np.inf)  # the rows that depend on z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.where(live, h / g, np.nan)  # breakpoints; NaN sorts last
+    lo = np.where(live & (g < 0.0), c, -np.inf).max(axis=1, initial=-np.inf)
+    hi = np.where(live & (g > 0.0), c, np.inf).min(axis=1, initial=np.inf)
+    gl, hl = np.where(live, g, 0.0), np.where(live, h, 0.0)
+
+    def phi(z: np.ndarray) -> np.ndarray:  # ½ f'(z) at points z (B, k) -> (B, k)
+        with np.errstate(invalid="ignore"):  # z = +∞ stands for a missing breakpoint
+            r = gl[:, None, :] * z[:, :, None] - hl[:, None, :]
+            return (gl[:, None, :] * np.maximum(r, 0.0)).sum(axis=2)
+
+    cs = np.sort(c, axis=1)
+    i = np.count_nonzero(phi(np.nan_to_num(cs, nan=np.inf)) < 0.0, axis=1)  # φ < 0 left of z*
+    padded = np.concatenate([np.full((B, 1), -np.inf), cs, np.full((B, 1), np.inf)], axis=1)
+    rows = np.arange(B)
+    left, right = padded[rows, i], padded[rows, i + 1]
+    right = np.where(np.isnan(right), np.inf, right)
+    violated = live & (((g > 0.0) & (c <= left[:, None])) | ((g < 0.0) & (c >= right[:, None])))
+    crossed = lo > hi
+    gv, hv = np.where(violated, g, 0.0), np.where(violated, h, 0.0)
+    norm2 = (gv * gv).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossing = (gv * hv).sum(axis=1) / norm2
+        # s_j = g_j z* − h_j = Σ_k g_k (g_j h_k − g_k h_j) / Σ_k g_k² over the violated rows:
+        # no cancellation against z* (two opposite rows: s = −(h_1 + h_2)/2, rounded once)
+        cross = gv[:, :, None] * hv[:, None, :] - gv[:, None, :] * hv[:, :, None]  # (B, j, k)
+        s_violated = (gv[:, None, :] * cross).sum(axis=2) / norm2[:, None]
+    z = np.where(crossed, np.clip(crossing, left, right), np.clip(0.0, lo, hi))
+    s = np.where(violated & crossed[:, None], np.maximum(s_violated, 0.0), 0.0)
+    s = np.where(live | (h == np.inf), s, np.maximum(-h, 0.0))  # g_j = 0: (−h_j)₊
+    w = np.where(failed[:, None], np.nan, np.concatenate([z[:, None], s], axis=1))
+    return w, labels(np.where(failed, QPStatus.FAILED, QPStatus.OPTIMAL))
+
+
 def diagnose_arrays(
     G: np.ndarray,
     h: np.ndarray,
@@ -106,11 +166,14 @@ def diagnose_arrays(
             A, b = A[None], b[None]
     neg = h == -np.inf
     hh = np.where(neg, np.inf, h)
-    sol = solve_batch(
-        *(np.ascontiguousarray(a) for a in slack_problem(G, hh, A, b)), backend=backend
-    )
-    w = sol.z
     m = A.shape[1]
+    if n == 1 and m == 0 and backend == "fast":
+        w, status = one_variable_slacks(G[:, :, 0], hh)
+    else:
+        sol = solve_batch(
+            *(np.ascontiguousarray(a) for a in slack_problem(G, hh, A, b)), backend=backend
+        )
+        w, status = sol.z, sol.status
     s = np.maximum(w[:, n : n + p], 0.0)
     s = np.where(neg, np.inf, np.where(hh == np.inf, 0.0, s))
     t = w[:, n + p : n + p + m]
@@ -119,7 +182,6 @@ def diagnose_arrays(
     limiting = s > tol * scale
     eq_limiting = np.abs(t) > tol * scale
     z = w[:, :n]
-    status = sol.status
     if unbatched:
         return SlackDiagnosis(s[0], limiting[0], z[0], t[0], eq_limiting[0], str(status[0]))
     return SlackDiagnosis(s, limiting, z, t, eq_limiting, status)

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from rfggd_cli.qp import _closed_form, _kernels
+from rfggd_cli.qp import _closed_form, _kernels, batch
 from rfggd_cli.qp.batch import solve_arrays
 from rfggd_cli.qp.status import QPDetail, QPStatus
 from tests.paths import run_python
@@ -98,29 +98,47 @@ from rfggd_cli.qp import batch
 def solve(B):
     q = np.linspace(-4.0, 4.0, B)[:, None]
     sol = batch.solve_arrays(np.eye(1), q, np.array([[1.0], [-1.0]]), np.tile([1.0, 5.0], (B, 1)))
-    return [float(sol.z[0, 0]), "rfggd_cli.qp._kernels" in sys.modules, batch._served]
-batch.CLOSED_FORM_BUDGET = int(sys.argv[2])
+    return [float(sol.z[0, 0]), "rfggd_cli.qp._kernels" in sys.modules, batch._excess]
+batch.KERNEL_START_SECONDS = float(sys.argv[2])
+if sys.argv[3] == "kernel":
+    from rfggd_cli.qp import _kernels
 print(json.dumps([solve(int(B)) for B in sys.argv[1].split(",")]))
 """
 
 
-def dispatch(sizes: str, budget: int = 1_500_000) -> list:
-    res = run_python(DISPATCH, sizes, str(budget))
+def dispatch(sizes: str, start: float = 0.5, loaded: bool = False) -> list:
+    res = run_python(DISPATCH, sizes, repr(start), "kernel" if loaded else "-")
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout)
 
 
+def excess(*sizes: int) -> float:
+    """The closed form's estimated extra time over the kernel for batches of these sizes."""
+    per_batch, per_problem = batch.CLOSED_FORM_EXCESS
+    total = 0.0
+    for B in sizes:
+        total += per_batch + per_problem * B
+    return total
+
+
 def test_which_batches_the_closed_form_serves():
-    """Solved without the kernel: from a first batch of 256 on, smaller ones after it, until the
-    budget; a first small batch loads the kernel, which then serves everything. z = the
-    minimiser −q = 4 clipped to z ≤ 1 either way."""
-    assert dispatch("300,10,300") == [[1.0, False, 300], [1.0, False, 310], [1.0, False, 610]]
-    assert dispatch("10,300") == [[1.0, True, 0], [1.0, True, 0]]
-    assert dispatch("300,300,300", budget=700) == [
-        [1.0, False, 300],
-        [1.0, False, 600],
-        [1.0, True, 600],  # over budget: the kernel from now on
+    """Rent or buy: batches of any size are solved without the kernel while their estimated
+    extra time stays within the kernel's start-up; the batch that would pass it loads the
+    kernel, which then serves everything, as it does in a process that loaded it before.
+    z = the minimiser −q = 4 clipped to z ≤ 1 either way."""
+    assert dispatch("1,300,10") == [
+        [1.0, False, excess(1)],
+        [1.0, False, excess(1, 300)],
+        [1.0, False, excess(1, 300, 10)],
     ]
+    start = excess(300, 300) + 1e-9  # two batches of 300 fit, a third does not
+    assert dispatch("300,300,300,1", start=start) == [
+        [1.0, False, excess(300)],
+        [1.0, False, excess(300, 300)],
+        [1.0, True, excess(300, 300)],  # over the start-up: the kernel from now on
+        [1.0, True, excess(300, 300)],
+    ]
+    assert dispatch("1,300", loaded=True) == [[1.0, True, 0.0], [1.0, True, 0.0]]
 
 
 def test_the_batched_entry_point_gives_the_kernels_answers_for_one_variable():

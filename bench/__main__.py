@@ -7,7 +7,9 @@ reference / rfggd. "projected" references are timed on a sample and scaled linea
 from __future__ import annotations
 
 import argparse
+import ast
 import statistics
+import subprocess
 import sys
 import time
 import warnings
@@ -335,8 +337,6 @@ def bench_leader_follower(rows, steps=1000, horizons=(30, 10)):
 
 def _subprocess_seconds(args: list[str], repeats: int, cwd: str) -> float:
     """Median wall time of a fresh process (what a user waits for)."""
-    import subprocess
-
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -368,15 +368,32 @@ def bench_cli(rows):
     with tempfile.TemporaryDirectory() as tmp:
         args = [exe, "run", "configs/car.yaml", "--out", f"{tmp}/run", "--overwrite", "-q"]
         t_run = _subprocess_seconds(args, 5, root)
+        heavy = _imported_by(args[1:], ("torch", "numba", "cvxpy", "distributed"), root)
     rows.append(
         (
             "rfggd run configs/car.yaml, whole process (median of 5)",
             t_run,
             "<= 1.5 s",
             f"python -c pass {bare * 1e3:.0f} ms; python -c 'import torch' alone "
-            f"{torch_import:.2f} s (not imported)",
+            f"{torch_import:.2f} s; the run imported {', '.join(heavy) or 'none'} of torch, "
+            "numba, cvxpy, distributed",
         )
     )
+
+
+def _imported_by(args: list[str], modules: tuple[str, ...], cwd: str) -> list[str]:
+    """Which of ``modules`` the command ``rfggd *args`` has imported when it exits."""
+    code = (
+        "import atexit, sys\n"
+        f"atexit.register(lambda: print([m for m in {modules!r} if m in sys.modules]))\n"
+        f"sys.argv = ['rfggd', *{args!r}]\n"
+        "from rfggd_cli.cli import main\n"
+        "main()\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, check=True
+    )
+    return ast.literal_eval(out.stdout.strip().splitlines()[-1])
 
 
 def bench_sweep_command(rows, n=100):
@@ -405,6 +422,7 @@ def bench_sweep_command(rows, n=100):
             m = json.loads(Path(tmp, "sweep", "metrics.json").read_text())
             computes.append(m["compute_seconds"])
             walls.append((m["wall_seconds"], whole))
+        numba = _imported_by(args[1:], ("numba",), str(root))
     t_cmd = statistics.median(computes)
     wall, whole = sorted(walls)[1]
     load = statistics.median(_first_kernel_call_seconds(str(root)) for _ in range(3))
@@ -415,8 +433,8 @@ def bench_sweep_command(rows, n=100):
             f"<= 1.3x in-process: {t_cmd / t_in:.2f}x",
             f"run_sweep in this process {t_in:.3f} s (QPs by {path}); the command's "
             f"wall_seconds {wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s; "
-            f"numba's first compiled call in a fresh process {load:.2f} s (the command solves "
-            "the car's one-variable QPs in closed form, without numba)",
+            f"numba's first compiled call in a fresh process {load:.2f} s (the command "
+            f"{'imported numba' if numba else 'solved its QPs without numba'})",
         )
     )
 

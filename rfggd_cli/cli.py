@@ -167,6 +167,16 @@ def _figure_process() -> Iterator[None]:
         yield
 
 
+def _reflowed(command: Any) -> Any:
+    """The command with each paragraph of its docstring on one line: Typer's help keeps single
+    line breaks, which a terminal narrower than the source then wraps into ragged lines."""
+    paragraphs = (command.__doc__ or "").strip().split("\n\n")
+    command.__doc__ = "\n\n".join(
+        " ".join(line.strip() for line in paragraph.splitlines()) for paragraph in paragraphs
+    )
+    return command
+
+
 @contextmanager
 def _reported(debug: bool) -> Iterator[_Session]:
     """Run a command body, turning exceptions into one-line messages and exit codes."""
@@ -301,6 +311,7 @@ def _root(
 
 
 @app.command()
+@_reflowed
 def run(
     config: ConfigArg,
     overrides: SetOpt = None,
@@ -371,6 +382,7 @@ def run(
 
 
 @app.command()
+@_reflowed
 def sweep(
     config: ConfigArg,
     overrides: SetOpt = None,
@@ -432,6 +444,7 @@ def sweep(
 
 
 @app.command()
+@_reflowed
 def compare(
     config: ConfigArg,
     horizons: Annotated[
@@ -524,6 +537,7 @@ def compare(
 
 
 @app.command()
+@_reflowed
 def plot(
     run_dir: Annotated[
         Path,
@@ -549,6 +563,7 @@ def plot(
 
 
 @app.command()
+@_reflowed
 def validate(
     config: ConfigArg,
     overrides: SetOpt = None,
@@ -597,6 +612,7 @@ def _scenario_table(names: Sequence[str]) -> Table:
 
 
 @app.command()
+@_reflowed
 def scenarios(quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
     """List the registered scenarios and their controller parameters."""
     with _reported(debug):

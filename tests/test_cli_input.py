@@ -97,6 +97,22 @@ def test_command_help(command: str) -> None:
     assert "--debug" in result.stdout and "--quiet" in result.stdout
 
 
+@pytest.mark.parametrize("command", ["run", "sweep", "compare", "plot", "validate"])
+def test_command_help_wraps_paragraphs_to_the_terminal(command: str) -> None:
+    """At 80 columns every line of a help paragraph but its last is filled: the docstring's
+    own line breaks (at ~95 columns) are not kept, which would leave ragged short lines."""
+    result = runner.invoke(app, [command, "-h"], env={"COLUMNS": "80"})
+    assert result.exit_code == 0
+    lines = result.stdout.splitlines()
+    start = next(i for i, line in enumerate(lines) if "Usage:" in line) + 1
+    end = next(i for i, line in enumerate(lines) if line.startswith("╭"))
+    paragraphs = "\n".join(line.rstrip() for line in lines[start:end]).strip().split("\n\n")
+    assert paragraphs and max(len(line) for line in lines[start:end]) <= 80
+    for paragraph in paragraphs:
+        for line in paragraph.splitlines()[:-1]:
+            assert len(line) >= 60, (command, line)
+
+
 def test_scenarios_lists_every_builtin() -> None:
     result = invoke("scenarios")
     assert result.exit_code == 0

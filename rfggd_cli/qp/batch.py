@@ -167,7 +167,7 @@ def solve_batch(
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
     fast = None
-    if backend == "fast" and _closed_form_serves(B, n, me):
+    if backend == "fast" and _closed_form_serves(B, n, p, me):
         fast = _closed_form.solve_batch(P, q, G, h, act_tol=ACT_TOL["fast"])
     elif backend == "fast" and not _large_and_sparse(P, G, A, n, p, me):
         from rfggd_cli.qp import _kernels  # numba: imported where a batch needs it
@@ -201,30 +201,34 @@ def solve_batch(
 # The kernel's start-up and the closed form's extra cost, in seconds, measured on 2 cores
 # (the docstring of _closed_form_serves)
 KERNEL_START_SECONDS = 0.5  # numba's import and first call, in a fresh process
-CLOSED_FORM_EXCESS = (85e-6, 0.3e-6)  # the closed form's extra time per batch, per problem
+CLOSED_FORM_EXCESS = (85e-6, 0.12e-6, 0.05e-6)  # extra time per batch, per problem, per row
 _excess = 0.0  # the closed form's estimated extra time so far in this process, seconds
 
 
-def _closed_form_serves(B: int, n: int, me: int) -> bool:
-    """Whether a batch of one-variable problems without equalities goes to the NumPy closed
-    form (:mod:`rfggd_cli.qp._closed_form`, the kernel's answers bit for bit) rather than the
-    compiled kernel.
+def _closed_form_serves(B: int, n: int, p: int, me: int) -> bool:
+    """Whether a batch of B one-variable problems with p rows and no equalities goes to the
+    NumPy closed form (:mod:`rfggd_cli.qp._closed_form`, the kernel's answers bit for bit)
+    rather than the compiled kernel.
 
     The kernel is faster once loaded, but loading it costs a fresh process
-    KERNEL_START_SECONDS (numba's import and first call). So this is a rent-or-buy rule: the
-    closed form serves while this process has not loaded the kernel, and while its estimated
-    extra time so far, batch by batch CLOSED_FORM_EXCESS = 85 µs + 0.3 µs per problem (B = 1:
-    85 µs against 3 µs; B = 10 000: 4.5 ms against 1.6 ms), stays within the kernel's
-    start-up; the batch that would pass it loads the kernel, which then serves every batch.
-    So a process pays at most about twice what the better of the two would have cost it:
-    ``rfggd run configs/car.yaml`` (~800 single QPs and a 60 × 60 heatmap) and ``rfggd sweep``
-    of the car (1.5e6 problems in ~150 batches) run without numba; a process with more
-    problems loads the kernel on the way, and its answers have the same bits."""
+    KERNEL_START_SECONDS (numba's import and first call, with the compiled kernels cached on
+    disk as ``make`` leaves them). So this is a rent-or-buy rule: the closed form serves while
+    this process has not loaded the kernel, and while its estimated extra time so far stays
+    within the kernel's start-up; the batch that would pass it loads the kernel, which then
+    serves every batch. The estimate per batch is CLOSED_FORM_EXCESS: 85 µs + (0.12 + 0.05 p)
+    µs per problem (measured: B = 1 85–89 µs against 3 µs; B = 10 000 and p = 2, 8, 16: 0.22,
+    0.57, 0.88 µs per problem more than the kernel). With accurate estimates a process pays
+    at most about twice what the better of the two would have cost it; a cold numba cache
+    (a first compilation takes ~20 s) makes renting the better choice still. ``rfggd run
+    configs/car.yaml`` (~800 single QPs and a 60 × 60 heatmap, p = 2) ends at ~0.15 s of
+    estimated extra time and ``rfggd sweep`` of a 100 × 100 car grid below 0.5 s, so neither
+    imports numba; a process with more problems loads the kernel on the way, and its answers
+    have the same bits."""
     global _excess
     if n != 1 or me != 0 or "rfggd_cli.qp._kernels" in sys.modules:
         return False
-    per_batch, per_problem = CLOSED_FORM_EXCESS
-    cost = per_batch + per_problem * B
+    per_batch, per_problem, per_row = CLOSED_FORM_EXCESS
+    cost = per_batch + (per_problem + per_row * p) * B
     if _excess + cost > KERNEL_START_SECONDS:
         return False  # rented long enough: the kernel from now on
     _excess += cost

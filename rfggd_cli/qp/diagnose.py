@@ -27,9 +27,12 @@ zeros of φ:
   changes sign the violated rows J are fixed (g_j > 0 with c_j at or left of it, g_j < 0 with
   c_j at or right of it) and φ(z) = z Σ_J g_j² − Σ_J g_j h_j, so z* = Σ_J g_j h_j / Σ_J g_j².
 
-Rows with g_j = 0 keep s_j = (−h_j)₊ wherever z is. Both solvers give the same slacks up to
-rounding (``tests/qp/test_diagnose.py``); the QP kernel's z* for [lo, hi] is another point of
-it.
+Rows with g_j = 0 keep s_j = (−h_j)₊ wherever z is. The slacks of J are computed as
+s_j = Σ_{k∈J} g_k (g_j h_k − g_k h_j) / Σ_J g_k², from the data rather than against a rounded
+z* (its error, ~eps·|z*|, would otherwise be the error of small slacks), and each problem's g
+is first scaled by a power of two to max |g_j| ∈ [1, 2), so that g_j² cannot under- or
+overflow. Both solvers give the same slacks up to rounding (``tests/qp/test_diagnose.py``);
+the QP kernel's z* for [lo, hi] is another point of it.
 
 ``diagnose_arrays`` is NumPy-only (no torch import); ``diagnose_infeasibility`` is the same on
 torch tensors.
@@ -101,41 +104,51 @@ def slack_problem(
 def one_variable_slacks(g: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The minimum-slack problem of g_j z ≤ h_j (g (B, p), h (B, p), no h_j = −∞) over one
     variable, exactly (module docstring): w = (z*, s*) (B, 1 + p) and the status labels (B,),
-    ``failed`` with w NaN where g is not finite or h is NaN (as the QP kernel reports them)."""
-    B = g.shape[0]
+    ``failed`` with w NaN where g is not finite or h is NaN (as the QP kernel reports them), or
+    where z* or a slack is beyond float64 (data near its limits). Memory O(B·p)."""
+    B, p = g.shape
     failed = ~np.isfinite(g).all(axis=1) | np.isnan(h).any(axis=1)
     g, h = np.where(failed[:, None], 0.0, g), np.where(failed[:, None], 0.0, h)
+    # Each problem's g scaled by a power of two (exact) to max |g| ∈ [1, 2), so that neither g²
+    # nor Σ g² underflows or overflows. The slacks g_j z − h_j are unchanged; z' = 2^e z is
+    # what the breakpoints and sums below are in.
+    top = np.where(np.isfinite(h), np.abs(g), 0.0).max(axis=1, initial=0.0)
+    exponent = np.where(top > 0.0, np.frexp(top)[1] - 1, 0)
+    g = np.ldexp(g, -exponent[:, None])
     live = (g != 0.0) & (h < np.inf)  # the rows that depend on z
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = np.where(live, h / g, np.nan)  # breakpoints; NaN sorts last
-    lo = np.where(live & (g < 0.0), c, -np.inf).max(axis=1, initial=-np.inf)
-    hi = np.where(live & (g > 0.0), c, np.inf).min(axis=1, initial=np.inf)
-    gl, hl = np.where(live, g, 0.0), np.where(live, h, 0.0)
-
-    def phi(z: np.ndarray) -> np.ndarray:  # ½ f'(z) at points z (B, k) -> (B, k)
-        with np.errstate(invalid="ignore"):  # z = +∞ stands for a missing breakpoint
-            r = gl[:, None, :] * z[:, :, None] - hl[:, None, :]
-            return (gl[:, None, :] * np.maximum(r, 0.0)).sum(axis=2)
-
-    cs = np.sort(c, axis=1)
-    i = np.count_nonzero(phi(np.nan_to_num(cs, nan=np.inf)) < 0.0, axis=1)  # φ < 0 left of z*
-    padded = np.concatenate([np.full((B, 1), -np.inf), cs, np.full((B, 1), np.inf)], axis=1)
-    rows = np.arange(B)
-    left, right = padded[rows, i], padded[rows, i + 1]
-    right = np.where(np.isnan(right), np.inf, right)
-    violated = live & (((g > 0.0) & (c <= left[:, None])) | ((g < 0.0) & (c >= right[:, None])))
-    crossed = lo > hi
-    gv, hv = np.where(violated, g, 0.0), np.where(violated, h, 0.0)
-    norm2 = (gv * gv).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):  # h/g on dead rows, ±∞ breakpoints, overflow at the limits
+        gl, hl = np.where(live, g, 0.0), np.where(live, h, 0.0)
+        c = np.where(live, hl / np.where(live, gl, 1.0), np.nan)  # breakpoints; NaN sorts last
+        lo = np.where(live & (g < 0.0), c, -np.inf).max(axis=1, initial=-np.inf)
+        hi = np.where(live & (g > 0.0), c, np.inf).min(axis=1, initial=np.inf)
+        cs = np.sort(c, axis=1)
+        # i: the number of breakpoints left of z* (φ < 0 there; φ is nondecreasing)
+        i = np.zeros(B, dtype=np.int64)
+        for k in range(p):
+            r = gl * cs[:, k : k + 1] - hl
+            phi = np.where(live, gl * np.maximum(r, 0.0), 0.0).sum(axis=1)
+            i += phi < 0.0  # NaN (a missing breakpoint) is not
+        padded = np.concatenate([np.full((B, 1), -np.inf), cs, np.full((B, 1), np.inf)], axis=1)
+        rows = np.arange(B)
+        left, right = padded[rows, i], padded[rows, i + 1]
+        right = np.where(np.isnan(right), np.inf, right)
+        violated = live & (((g > 0.0) & (c <= left[:, None])) | ((g < 0.0) & (c >= right[:, None])))
+        crossed = lo > hi
+        gv, hv = np.where(violated, g, 0.0), np.where(violated, h, 0.0)
+        norm2 = (gv * gv).sum(axis=1)
         crossing = (gv * hv).sum(axis=1) / norm2
         # s_j = g_j z* − h_j = Σ_k g_k (g_j h_k − g_k h_j) / Σ_k g_k² over the violated rows:
-        # no cancellation against z* (two opposite rows: s = −(h_1 + h_2)/2, rounded once)
-        cross = gv[:, :, None] * hv[:, None, :] - gv[:, None, :] * hv[:, :, None]  # (B, j, k)
-        s_violated = (gv[:, None, :] * cross).sum(axis=2) / norm2[:, None]
-    z = np.where(crossed, np.clip(crossing, left, right), np.clip(0.0, lo, hi))
-    s = np.where(violated & crossed[:, None], np.maximum(s_violated, 0.0), 0.0)
-    s = np.where(live | (h == np.inf), s, np.maximum(-h, 0.0))  # g_j = 0: (−h_j)₊
+        # each term is a product of data, not a difference against a rounded z* (two
+        # opposite unit rows: s = −(h_1 + h_2)/2, rounded once)
+        s_violated = np.empty((B, p))
+        for j in range(p):
+            pair = gv[:, j : j + 1] * hv - gv * hv[:, j : j + 1]
+            s_violated[:, j] = (gv * pair).sum(axis=1) / norm2
+        z = np.where(crossed, np.clip(crossing, left, right), np.clip(0.0, lo, hi)) + 0.0
+        z = np.ldexp(z, -exponent)  # back from z'; + 0.0 above: no signed zero
+        s = np.where(violated & crossed[:, None], np.maximum(s_violated, 0.0), 0.0)
+        s = np.where(live | (h == np.inf), s, np.maximum(-h, 0.0))  # g_j = 0: (−h_j)₊
+    failed |= ~np.isfinite(z) | ~np.isfinite(s).all(axis=1)
     w = np.where(failed[:, None], np.nan, np.concatenate([z[:, None], s], axis=1))
     return w, labels(np.where(failed, QPStatus.FAILED, QPStatus.OPTIMAL))
 

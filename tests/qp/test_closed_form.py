@@ -112,12 +112,12 @@ def dispatch(sizes: str, start: float = 0.5, loaded: bool = False) -> list:
     return json.loads(res.stdout)
 
 
-def excess(*sizes: int) -> float:
+def excess(*sizes: int, rows: int = 2) -> float:
     """The closed form's estimated extra time over the kernel for batches of these sizes."""
-    per_batch, per_problem = batch.CLOSED_FORM_EXCESS
+    per_batch, per_problem, per_row = batch.CLOSED_FORM_EXCESS
     total = 0.0
     for B in sizes:
-        total += per_batch + per_problem * B
+        total += per_batch + (per_problem + per_row * rows) * B
     return total
 
 

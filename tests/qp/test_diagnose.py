@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from fractions import Fraction
 
 import numpy as np
@@ -86,6 +87,28 @@ def test_one_variable_slacks_hand_derived():
     for g, h in (([np.inf, 1.0], [0.0, 1.0]), ([np.nan, 1.0], [0.0, 1.0]), ([1.0], [np.nan])):
         z, s, status = slacks_1d(g, h)
         assert status == "failed" and np.isnan(z) and np.isnan(s).all()
+
+
+@pytest.mark.parametrize("scale", [1e155, 1e-170, 1e-300, 3.0])
+def test_one_variable_slacks_do_not_depend_on_the_scale_of_g(scale):
+    """Rows scaled by any factor (g² under- or overflows from 1e±155 on) describe the same
+    slacks, with z* scaled by 1/scale: z ≤ 0, z ≥ 1 (s = ½, ½) and 0 ≤ −1 (s = 1). No warning
+    escapes (the module's warnings filter turns them into errors)."""
+    g = np.array([[1.0, -1.0, 0.0]]) * scale
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        w, status = one_variable_slacks(g, np.array([[0.0, -1.0, -1.0]]))
+    assert status.tolist() == ["optimal"]
+    np.testing.assert_allclose(w[0, 1:], [0.5, 0.5, 1.0], rtol=1e-15)
+    np.testing.assert_allclose(w[0, 0] * scale, 0.5, rtol=1e-15)
+    d = diagnose_arrays(g[0, :2, None], np.array([0.0, -1.0]))
+    assert d.limiting.tolist() == [True, True]
+
+
+def test_one_variable_slacks_beyond_float64_are_failed_not_wrong():
+    """Slacks of 1.7e308 + 1.7e308 overflow: ``failed`` with NaN, never an ``optimal`` guess."""
+    w, status = one_variable_slacks(np.array([[1.0, -1.0]]), np.array([[-1.7e308, -1.7e308]]))
+    assert status.tolist() == ["failed"] and np.isnan(w).all()
 
 
 def test_diagnosis_of_one_variable_marks_infinite_and_limiting_rows():

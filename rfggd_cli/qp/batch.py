@@ -64,7 +64,7 @@ _FALLBACK = (int(QPDetail.NOT_CONVERGED), int(QPDetail.UNCERTIFIED), int(QPDetai
 FAST, CLARABEL, NONE = 0, 1, 2  # backend codes (``BACKEND_NAMES``)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ArraySolution:
     """Solution of a batch of B problems (NumPy arrays; NaN where not optimal).
 
@@ -170,9 +170,7 @@ def solve_batch(
     if backend == "fast" and _closed_form_serves(B, n, p, me):
         fast = _closed_form.solve_batch(P, q, G, h, act_tol=ACT_TOL["fast"])
     elif backend == "fast" and not _large_and_sparse(P, G, A, n, p, me):
-        from rfggd_cli.qp import _kernels  # numba: imported where a batch needs it
-
-        fast = _kernels.solve_batch(P, q, G, h, A, b, act_tol=ACT_TOL["fast"])
+        fast = _kernel_module().solve_batch(P, q, G, h, A, b, act_tol=ACT_TOL["fast"])
     if fast is not None:
         z, lam, nu, act, status, detail, bad = fast
         if not bad:
@@ -233,6 +231,14 @@ def _closed_form_serves(B: int, n: int, p: int, me: int) -> bool:
         return False  # rented long enough: the kernel from now on
     _excess += cost
     return True
+
+
+def _kernel_module():
+    """:mod:`rfggd_cli.qp._kernels`, imported (with numba) where a batch first needs it."""
+    kernels = sys.modules.get("rfggd_cli.qp._kernels")
+    if kernels is None:
+        from rfggd_cli.qp import _kernels as kernels
+    return kernels
 
 
 def _large_and_sparse(P, G, A, n: int, p: int, me: int) -> bool:

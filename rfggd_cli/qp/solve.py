@@ -40,7 +40,7 @@ from rfggd_cli.qp.status import labels
 _F64 = torch.float64
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class QPSolution:
     """Solution of a (batch of) QP(s); shapes without the batch axis for an unbatched call.
 
@@ -109,6 +109,19 @@ def _np(x: torch.Tensor, core: int, B: int) -> np.ndarray:
     return a
 
 
+_NO_EQUALITIES: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # A (1, 0, n), b (1, 0) by n
+
+
+def _no_equalities(B: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A (B, 0, n) and b (B, 0): no equality rows (empty, so shared freely for B = 1)."""
+    if B != 1:
+        return np.zeros((B, 0, n)), np.zeros((B, 0))
+    empty = _NO_EQUALITIES.get(n)
+    if empty is None:
+        empty = _NO_EQUALITIES[n] = (np.zeros((1, 0, n)), np.zeros((1, 0)))
+    return empty
+
+
 def _grad(g: np.ndarray, x: torch.Tensor, core: int) -> torch.Tensor:
     """Gradient of a (possibly broadcast) input from the batched gradient g."""
     if x.ndim == core:
@@ -126,19 +139,17 @@ class _QPFunction(torch.autograd.Function):
         B, backend, out, unbatched = cfg
         Pn, qn, Gn, hn = _np(P, 2, B), _np(q, 1, B), _np(G, 2, B), _np(h, 1, B)
         if A is None:
-            n = qn.shape[1]
-            An, bn = np.zeros((B, 0, n)), np.zeros((B, 0))
+            An, bn = _no_equalities(B, qn.shape[1])
         else:
             An, bn = _np(A, 2, B), _np(b, 1, B)
         sol = batch.solve_batch(Pn, qn, Gn, hn, An, bn, backend=backend)
         out.append(sol)
-        ctx.saved = (Pn, Gn, An, sol)
-        ctx.inputs = (P, q, G, h, A, b)
+        ctx.saved = (Pn, Gn, An, sol, P, q, G, h, A, b)
         return torch.from_numpy(sol.z[0] if unbatched else sol.z)
 
     @staticmethod
     def backward(ctx, gz):
-        Pn, Gn, An, sol = ctx.saved
+        Pn, Gn, An, sol, P, q, G, h, A, b = ctx.saved
         v = gz.numpy(force=True)
         if v.ndim == 1:
             v = v[None]
@@ -151,7 +162,6 @@ class _QPFunction(torch.autograd.Function):
             ls = kkt.vjp(Pn[s], Gn[s], z[s], lam[s], act[s], v[s], An[s], nu[s])
             for full, part in zip((dP, dq, dG, dh, dA, db), ls, strict=True):
                 full[s] = part
-        P, q, G, h, A, b = ctx.inputs
         nf = ctx.needs_input_grad
         grads = (
             None,

@@ -245,6 +245,8 @@ def test_drawn_keeps_at_most_max_drawn_figures(
     from rfggd_cli import figure_records
 
     monkeypatch.setattr(figure_records, "MAX_DRAWN", 2)  # where the records are kept
+    # a store of its own: the session's records (shipped_runs, checked later) stay as they are
+    monkeypatch.setattr(figure_records, "_DRAWN", {})
     outs = [tmp_path / f"h{i}.png" for i in range(3)]
     for out in outs:
         heatmap.plot_heatmap(heatmap_csv, out, max_steps=STEPS)

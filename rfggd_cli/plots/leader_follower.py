@@ -15,7 +15,6 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import FuncAnimation
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -370,10 +369,7 @@ def animate_leader_follower(
                     view.update(times[frame])
                 caption.set_text(f"t = {times[frame]:.2f} s")
 
-            animation = FuncAnimation(
-                fig, update, frames=times.size, blit=False, cache_frame_data=False
-            )
-            save_gif(animation, out, fps)
+            save_gif(fig, update, times.size, out, fps)
         finally:
             plt.close(fig)
     return out

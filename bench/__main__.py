@@ -375,25 +375,29 @@ def bench_cli(rows):
             t_run,
             "<= 1.5 s",
             f"python -c pass {bare * 1e3:.0f} ms; python -c 'import torch' alone "
-            f"{torch_import:.2f} s; the run imported {', '.join(heavy) or 'none'} of torch, "
-            "numba, cvxpy, distributed",
+            f"{torch_import:.2f} s; the run imported "
+            f"{'(the probe run failed)' if heavy is None else ', '.join(heavy) or 'none'} of "
+            "torch, numba, cvxpy, distributed",
         )
     )
 
 
-def _imported_by(args: list[str], modules: tuple[str, ...], cwd: str) -> list[str]:
-    """Which of ``modules`` the command ``rfggd *args`` has imported when it exits."""
+def _imported_by(args: list[str], modules: tuple[str, ...], cwd: str) -> list[str] | None:
+    """Which of ``modules`` the command ``rfggd *args`` has imported when it exits (None when
+    the command failed)."""
     code = (
         "import atexit, sys\n"
-        f"atexit.register(lambda: print([m for m in {modules!r} if m in sys.modules]))\n"
+        f"atexit.register(lambda: print('\\nIMPORTED', [m for m in {modules!r} "
+        "if m in sys.modules]))\n"
         f"sys.argv = ['rfggd', *{args!r}]\n"
         "from rfggd_cli.cli import main\n"
         "main()\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, check=True
-    )
-    return ast.literal_eval(out.stdout.strip().splitlines()[-1])
+    out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
+    lines = [line for line in out.stdout.splitlines() if line.startswith("IMPORTED ")]
+    if out.returncode != 0 or not lines:
+        return None
+    return ast.literal_eval(lines[-1].removeprefix("IMPORTED "))
 
 
 def bench_sweep_command(rows, n=100):
@@ -434,9 +438,15 @@ def bench_sweep_command(rows, n=100):
             f"run_sweep in this process {t_in:.3f} s (QPs by {path}); the command's "
             f"wall_seconds {wall:.2f} s (CSVs, heatmap.png), whole process {whole:.2f} s; "
             f"numba's first compiled call in a fresh process {load:.2f} s (the command "
-            f"{'imported numba' if numba else 'solved its QPs without numba'})",
+            f"{_numba_text(numba)})",
         )
     )
+
+
+def _numba_text(numba: list[str] | None) -> str:
+    if numba is None:
+        return "the probe run failed"
+    return "imported numba" if numba else "solved its QPs without numba"
 
 
 FIRST_CALL = """

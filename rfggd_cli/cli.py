@@ -169,8 +169,9 @@ def _figure_process() -> Iterator[None]:
 
 def _reflowed(command: Any) -> Any:
     """The command with each paragraph of its docstring on one line: Typer's help keeps single
-    line breaks, which a terminal narrower than the source then wraps into ragged lines."""
-    paragraphs = (command.__doc__ or "").strip().split("\n\n")
+    line breaks, which a terminal narrower than the source then wraps into ragged lines. (The
+    command docstrings are prose paragraphs; a list or a ``\\b`` block would be flattened.)"""
+    paragraphs = re.split(r"\n[ \t]*\n", (command.__doc__ or "").strip())
     command.__doc__ = "\n\n".join(
         " ".join(line.strip() for line in paragraph.splitlines()) for paragraph in paragraphs
     )

@@ -265,21 +265,24 @@ def save_gif(
     """Draw ``frames`` frames of ``fig`` (``update(i)`` sets frame i up) into a GIF at ``fps``
     through PillowWriter, in a temp file next to ``out``, then rename it over ``out``.
 
-    Each frame is rendered once, by the writer, as matplotlib's ``Animation.save`` renders it:
-    the frames and the file are those of a ``FuncAnimation`` saved with this writer, which
-    also redraws the canvas after every update and so rendered each frame twice (the follow
-    GIF of a leader-follower run took 2.5 s, half of it in the redundant draws). What each
-    frame drew is recorded for :func:`drawn` (``frames``, one description per frame).
+    Each frame is rendered once, by the writer, at GIF_DPI, opaque and untrimmed whatever the
+    rc says (``savefig.transparent`` and ``savefig.bbox`` off). With matplotlib's defaults the
+    file has the bytes of a ``FuncAnimation`` saved with this writer, which redrew the canvas
+    after every update besides and so rendered each frame twice (the follow GIF of a
+    leader-follower run: 2.5 s, of which 0.5 s went to the extra draws). What each frame drew
+    is recorded for :func:`drawn` (``frames``, one description per frame).
     """
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=".tmp-", suffix=f"-{out.stem}.gif")
     os.close(fd)
     writer = _RecordingWriter(fps)
     try:
-        with writer.saving(fig, tmp, GIF_DPI):
+        with matplotlib.rc_context({"savefig.bbox": None, "savefig.transparent": False}):
+            writer.setup(fig, tmp, GIF_DPI)
             for frame in range(frames):
                 update(frame)
                 writer.grab_frame()
+            writer.finish()  # not on an error: the error is the update's, the file is removed
         os.chmod(tmp, GIF_MODE)
         os.replace(tmp, out)
     except BaseException:

@@ -170,7 +170,9 @@ def solve_batch(
     if backend == "fast" and _closed_form_serves(B, n, p, me):
         fast = _closed_form.solve_batch(P, q, G, h, act_tol=ACT_TOL["fast"])
     elif backend == "fast" and not _large_and_sparse(P, G, A, n, p, me):
-        fast = _kernel_module().solve_batch(P, q, G, h, A, b, act_tol=ACT_TOL["fast"])
+        from rfggd_cli.qp import _kernels  # numba: imported where a batch needs it
+
+        fast = _kernels.solve_batch(P, q, G, h, A, b, act_tol=ACT_TOL["fast"])
     if fast is not None:
         z, lam, nu, act, status, detail, bad = fast
         if not bad:
@@ -231,14 +233,6 @@ def _closed_form_serves(B: int, n: int, p: int, me: int) -> bool:
         return False  # rented long enough: the kernel from now on
     _excess += cost
     return True
-
-
-def _kernel_module():
-    """:mod:`rfggd_cli.qp._kernels`, imported (with numba) where a batch first needs it."""
-    kernels = sys.modules.get("rfggd_cli.qp._kernels")
-    if kernels is None:
-        from rfggd_cli.qp import _kernels as kernels
-    return kernels
 
 
 def _large_and_sparse(P, G, A, n: int, p: int, me: int) -> bool:

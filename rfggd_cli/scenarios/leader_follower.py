@@ -37,7 +37,6 @@ from rfggd_cli.control.certificates import (
     SmoothMinReward,
 )
 from rfggd_cli.control.dynamics import UnicycleWithLeader
-from rfggd_cli.scenarios import leader_follower_kernel
 from rfggd_cli.scenarios.base import Scenario, make_scenario, rate_bounds
 from rfggd_cli.scenarios.spec import Figure, ScenarioSpec
 
@@ -81,6 +80,13 @@ class LeaderFollowerConfig(ConfigModel):
         return self
 
 
+def _compiled_rows() -> Any:
+    """The compiled step data (numba: imported where a scenario is built, not to list it)."""
+    from rfggd_cli.scenarios import leader_follower_kernel
+
+    return leader_follower_kernel.step_data
+
+
 def build(config: Any) -> Scenario:
     """The leader-follower scenario of a validated config."""
     block: LeaderFollowerConfig = config.block
@@ -98,7 +104,7 @@ def build(config: Any) -> Scenario:
         slack_weights=(block.slack_weight,),
         bounds=bound_rows(dyn.input_names, dict(config.controller.input_bounds)),
         param_names=tuple(PARAMS),
-        compiled=leader_follower_kernel.step_data,
+        compiled=_compiled_rows(),
     )
     x0 = np.array([*block.follower_start, *block.leader_start], dtype=float)
     return Scenario(

@@ -541,7 +541,7 @@ def _import_sweep() -> int:
 def bench_expression_systems(rows):
     """Rollouts of the expression-defined car and leader-follower against the hand-written
     scenarios' generic code, the same batch in the same process (goal: within 2x); the
-    hand-written leader-follower's compiled rows (leader_follower_kernel) are shown too."""
+    hand-written leader-follower's compiled rows (_leader_follower_kernel) are shown too."""
     import dataclasses
     from pathlib import Path
 

@@ -36,7 +36,7 @@ def test_help_imports_nothing_heavy_either():
     assert not loaded & {"torch", "cvxpy", "distributed", "dask", "sympy", "numba", "numpy"}
 
 
-def test_a_car_run_imports_no_torch_cvxpy_dask_or_sympy(tmp_path):
+def test_a_car_run_imports_no_torch_cvxpy_dask_sympy_or_numba(tmp_path):
     code = (
         "from rfggd_cli.cli import app\n"
         "try:\n"
@@ -46,8 +46,21 @@ def test_a_car_run_imports_no_torch_cvxpy_dask_or_sympy(tmp_path):
     )
     loaded = loaded_after(code)
     assert (tmp_path / "run" / "metrics.json").is_file()
-    assert not loaded & {"torch", "cvxpy", "cvxpylayers", "distributed", "dask", "sympy"}
+    assert not loaded & {"torch", "cvxpy", "cvxpylayers", "distributed", "dask", "sympy", "numba"}
     assert "numpy" in loaded and "matplotlib" in loaded  # the run really ran and drew
+
+
+def test_listing_scenarios_and_validating_a_builtin_config_import_no_numba_or_sympy():
+    """The scenario modules are imported to list them; the compiled leader-follower rows and
+    the expression systems' sympy wait until a scenario is built or a system checked."""
+    for args in (["scenarios"], ["validate", str(CONFIGS / "leader_follower.yaml")]):
+        code = (
+            "from rfggd_cli.cli import app\n"
+            f"try:\n    app({args!r}, standalone_mode=False)\nexcept SystemExit:\n    pass"
+        )
+        loaded = loaded_after(code)
+        assert not loaded & {"numba", "sympy", "torch", "scipy"}, args
+        assert "pydantic" in loaded  # the scenarios really were read
 
 
 def test_reading_a_config_imports_no_solver_and_no_figure_library():

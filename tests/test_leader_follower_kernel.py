@@ -1,6 +1,6 @@
 """The compiled leader-follower rows equal the generic CBF-CLF-QP code to the bit.
 
-:mod:`rfggd_cli.scenarios.leader_follower_kernel` claims every floating-point operation in the
+:mod:`rfggd_cli.scenarios._leader_follower_kernel` claims every floating-point operation in the
 NumPy code's order; these tests hold it to that on random states and parameters, for every
 variant a config can build (input bounds, a constant or tuned margin, a mismatched
 leader), through whole rollouts and an online run, and check that arrays it does
@@ -19,7 +19,8 @@ from rfggd_cli.config import load_config
 from rfggd_cli.experiment import adapt_settings
 from rfggd_cli.online import run_online
 from rfggd_cli.rollout import rollout
-from rfggd_cli.scenarios import build_scenario, leader_follower_kernel
+from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
+from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.scenarios.base import with_margin
 
 LF = Path(__file__).resolve().parents[1] / "configs" / "leader_follower.yaml"

@@ -51,7 +51,7 @@ def warm_up() -> float:
 def _warm_up_scenario_kernels() -> None:
     """The compiled rows of the scenarios that have them (the leader-follower), with and
     without bound rows."""
-    from rfggd_cli.scenarios import leader_follower_kernel
+    from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
     from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
 
     for bounds in ({}, {"v": (-4.0, 4.0)}):

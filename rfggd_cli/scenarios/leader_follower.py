@@ -82,7 +82,7 @@ class LeaderFollowerConfig(ConfigModel):
 
 def _compiled_rows() -> Any:
     """The compiled step data (numba: imported where a scenario is built, not to list it)."""
-    from rfggd_cli.scenarios import leader_follower_kernel
+    from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
 
     return leader_follower_kernel.step_data
 

@@ -23,26 +23,19 @@ import dataclasses
 import json
 from collections.abc import Mapping
 from functools import lru_cache
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr
 
 from rfggd_cli.config.base import ConfigModel, Expression
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
-from rfggd_cli.control.symbolic import (
-    BarrierSource,
-    CLFSource,
-    CompiledSystem,
-    SystemErrors,
-    SystemSource,
-    compile_system,
-    nonfinite_at,
-)
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.expressions import is_identifier
 from rfggd_cli.scenarios.base import Scenario, rate_bounds
 from rfggd_cli.scenarios.spec import ScenarioSpec
+
+if TYPE_CHECKING:  # sympy (~0.3 s to import): only where a system is checked or compiled
+    from rfggd_cli.control.symbolic import CompiledSystem, SystemSource
 
 Expr = Expression  # the text of an expression, or a number
 Name = Annotated[StrictStr, Field(min_length=1, max_length=64)]
@@ -95,6 +88,8 @@ class SystemConfig(ConfigModel):
 def _structure_problems(block: SystemConfig) -> list[str]:
     """Names and shapes (expressions are checked when the system is derived); the messages
     start with the key inside the block (``x0: …``)."""
+    from rfggd_cli.expressions import is_identifier
+
     problems = []
     declared: dict[str, str] = {}
     groups = (
@@ -136,6 +131,8 @@ def _structure_problems(block: SystemConfig) -> list[str]:
 
 
 def _source(block: SystemConfig, bounds: Mapping[str, tuple[Any, Any]]) -> SystemSource:
+    from rfggd_cli.control.symbolic import BarrierSource, CLFSource, SystemSource
+
     return SystemSource(
         states=tuple(block.states),
         inputs=tuple(block.inputs),
@@ -159,6 +156,8 @@ def _source(block: SystemConfig, bounds: Mapping[str, tuple[Any, Any]]) -> Syste
 
 @lru_cache(maxsize=COMPILED_CACHE)
 def _compiled(key: str) -> CompiledSystem:
+    from rfggd_cli.control.symbolic import compile_system
+
     data = json.loads(key)
     block = SystemConfig.model_validate(data["block"])
     bounds = {name: tuple(pair) for name, pair in data["bounds"].items()}
@@ -167,6 +166,8 @@ def _compiled(key: str) -> CompiledSystem:
 
 def compiled_system(config: Any) -> CompiledSystem:
     """The compiled system of a config (cached by everything but x₀); raises ConfigError."""
+    from rfggd_cli.control.symbolic import SystemErrors
+
     block: SystemConfig = config.block
     key = json.dumps(
         {
@@ -256,6 +257,8 @@ class SystemSpec(ScenarioSpec):
             system = compiled_system(config)
         except ConfigError as exc:
             return exc.problems
+        from rfggd_cli.control.symbolic import nonfinite_at
+
         theta = np.array([config.controller.params[n] for n in system.param_names])
         return [
             f"{key}: is not finite (NaN or inf) at x0 = {list(config.block.x0)}, t = 0"

@@ -121,6 +121,19 @@ def _batched(x: np.ndarray, core: int, B: int) -> np.ndarray:
     return np.require(x, np.float64, ["C", "W"])
 
 
+_NO_EQUALITIES: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # A (1, 0, n), b (1, 0) by n
+
+
+def no_equalities(B: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A (B, 0, n) and b (B, 0): no equality rows (empty, so shared freely for B = 1)."""
+    if B != 1:
+        return np.zeros((B, 0, n)), np.zeros((B, 0))
+    empty = _NO_EQUALITIES.get(n)
+    if empty is None:
+        empty = _NO_EQUALITIES[n] = (np.zeros((1, 0, n)), np.zeros((1, 0)))
+    return empty
+
+
 def solve_arrays(
     P: np.ndarray,
     q: np.ndarray,
@@ -145,7 +158,7 @@ def solve_arrays(
         _batched(h, 1, B),
     ]
     if A is None:
-        arrays += [np.zeros((B, 0, n)), np.zeros((B, 0))]
+        arrays += list(no_equalities(B, n))
     else:
         arrays += [_batched(A, 2, B), _batched(np.zeros(0) if b is None else b, 1, B)]
     return solve_batch(*arrays, backend=backend)

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rfggd_cli.qp.batch import solve_batch
+from rfggd_cli.qp.batch import no_equalities, solve_batch
 from rfggd_cli.qp.status import QPStatus, labels
 
 if TYPE_CHECKING:
@@ -171,7 +171,7 @@ def diagnose_arrays(
         G, h = G[None], h[None]
     B, p, n = G.shape
     if A is None:
-        A, b = np.zeros((B, 0, n)), np.zeros((B, 0))
+        A, b = no_equalities(B, n)
     else:
         A = np.asarray(A, dtype=np.float64)
         b = np.asarray(b, dtype=np.float64)

@@ -109,19 +109,6 @@ def _np(x: torch.Tensor, core: int, B: int) -> np.ndarray:
     return a
 
 
-_NO_EQUALITIES: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # A (1, 0, n), b (1, 0) by n
-
-
-def _no_equalities(B: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """A (B, 0, n) and b (B, 0): no equality rows (empty, so shared freely for B = 1)."""
-    if B != 1:
-        return np.zeros((B, 0, n)), np.zeros((B, 0))
-    empty = _NO_EQUALITIES.get(n)
-    if empty is None:
-        empty = _NO_EQUALITIES[n] = (np.zeros((1, 0, n)), np.zeros((1, 0)))
-    return empty
-
-
 def _grad(g: np.ndarray, x: torch.Tensor, core: int) -> torch.Tensor:
     """Gradient of a (possibly broadcast) input from the batched gradient g."""
     if x.ndim == core:
@@ -139,7 +126,7 @@ class _QPFunction(torch.autograd.Function):
         B, backend, out, unbatched = cfg
         Pn, qn, Gn, hn = _np(P, 2, B), _np(q, 1, B), _np(G, 2, B), _np(h, 1, B)
         if A is None:
-            An, bn = _no_equalities(B, qn.shape[1])
+            An, bn = batch.no_equalities(B, qn.shape[1])
         else:
             An, bn = _np(A, 2, B), _np(b, 1, B)
         sol = batch.solve_batch(Pn, qn, Gn, hn, An, bn, backend=backend)

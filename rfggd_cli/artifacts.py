@@ -285,7 +285,7 @@ def _remove_artifacts(path: Path) -> None:
             continue
         if entry.is_symlink() or not entry.is_dir():
             entry.unlink()
-        elif entry.name == "chunks":
+        elif entry.name == "chunks" or entry.name in recorded:  # rfggd's chunk directories
             shutil.rmtree(entry)
 
 

@@ -15,14 +15,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rfggd_cli.artifacts import write_json_atomic, write_text_atomic
+from rfggd_cli.artifacts import record_artifact, write_json_atomic, write_text_atomic
 
 PLAN_FILE = "plan.json"
+CHUNK_NAME = re.compile(r"^chunk-\d{5,}\.csv$")  # the names chunk_path gives
 
 
 def split(n: int, size: int) -> list[list[int]]:
@@ -57,8 +59,19 @@ def read_plan(directory: Path) -> Any:
 
 
 def write_plan(directory: Path, plan: Any) -> None:
+    """Write ``plan`` into the chunk directory (created, and recorded in the manifest of the run
+    directory that holds it, so that ``--overwrite`` removes it)."""
     Path(directory).mkdir(parents=True, exist_ok=True)
+    record_artifact(Path(directory))
     write_json_atomic(Path(directory) / PLAN_FILE, plan)
+
+
+def clear_chunks(directory: Path) -> None:
+    """Remove the chunk files of ``directory`` (work of another plan, or of a run that is not
+    resumed), so that none of them is ever taken for work of the plan written next."""
+    for path in Path(directory).glob("chunk-*.csv"):
+        if CHUNK_NAME.match(path.name):
+            path.unlink()
 
 
 def resumed_chunks(directory: Path, n_chunks: int) -> dict[int, list[list[str]]]:
@@ -160,6 +173,7 @@ __all__ = [
     "PLAN_FILE",
     "TASKS_PER_THREAD",
     "chunk_path",
+    "clear_chunks",
     "compute_chunks",
     "digest",
     "lines",

@@ -224,13 +224,14 @@ def run_robustness(
     store = None if out_dir is None else Path(out_dir) / CHUNK_DIR
     done: dict[int, list[list[str]]] = {}
     if store is not None:
-        if resume:
-            try:
-                old = chunks.read_plan(store)
-            except ValueError:
-                old = None
-            if old == plan:
-                done = chunks.resumed_chunks(store, len(parts))
+        try:
+            old = chunks.read_plan(store)
+        except ValueError:
+            old = None
+        if resume and old == plan:
+            done = chunks.resumed_chunks(store, len(parts))
+        elif store.is_dir():  # chunks of another plan (or of a run not resumed): never reused
+            chunks.clear_chunks(store)
         chunks.write_plan(store, plan)
     resumed = len(done)
     todo = [i for i in range(len(parts)) if i not in done]

@@ -220,6 +220,47 @@ def test_an_interrupted_evaluation_resumes_from_its_chunks(tmp_path):
     assert fresh.resumed_chunks == 0
 
 
+def test_overwrite_then_an_interrupted_run_resumes_with_its_own_samples(tmp_path, monkeypatch):
+    """Run A, then ``--overwrite`` with config B (other samples) interrupted after its first
+    Monte Carlo chunk, then ``--resume`` of B: robustness.csv holds B's rows only, the bytes
+    of an uninterrupted B run (A's chunk files must not be taken for B's)."""
+    import yaml
+
+    import rfggd_cli.chunks as chunks_module
+
+    paths = {}
+    for name, seed in (("a", 5), ("b", 6)):
+        data = config_to_dict(mc_config(chunk_size=6))
+        data["uncertainty"]["seed"] = seed
+        paths[name] = tmp_path / f"{name}.yaml"
+        paths[name].write_text(yaml.safe_dump(data, sort_keys=False))
+    run_dir, clean = tmp_path / "run", tmp_path / "clean"
+
+    def rfggd(*args: str) -> int:
+        return runner.invoke(app, ["run", *args, "-q"]).exit_code
+
+    assert rfggd(str(paths["a"]), "--out", str(run_dir)) == 0
+    assert len(list((run_dir / "robustness_chunks").glob("chunk-*.csv"))) == 4
+    save, saved = chunks_module.save_chunk, []
+
+    def interrupted_after_one(directory, i, header, rows):
+        if directory is not None and Path(directory).name == "robustness_chunks" and saved:
+            raise KeyboardInterrupt
+        save(directory, i, header, rows)
+        saved.append(i)
+
+    monkeypatch.setattr(chunks_module, "save_chunk", interrupted_after_one)
+    assert rfggd(str(paths["b"]), "--out", str(run_dir), "--overwrite") == 130
+    assert saved == [0] and (run_dir / "INTERRUPTED").is_file()
+    monkeypatch.setattr(chunks_module, "save_chunk", save)
+    assert rfggd(str(paths["b"]), "--out", str(run_dir), "--resume") == 0
+    assert rfggd(str(paths["b"]), "--out", str(clean)) == 0
+    resumed = json.loads((run_dir / "metrics.json").read_text())["robustness_chunks"]
+    assert resumed == {"computed": 3, "resumed": 1}
+    ours = (run_dir / "robustness.csv").read_bytes()
+    assert ours == (clean / "robustness.csv").read_bytes()
+
+
 @pytest.mark.slow
 def test_dask_workers_give_the_in_process_bytes(tmp_path):
     config = parse_config(config_to_dict(mc_config(chunk_size=6)))

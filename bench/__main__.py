@@ -16,32 +16,9 @@ import warnings
 
 import numpy as np
 
+from bench.timing import _interleaved_medians, _median_time
+
 warnings.filterwarnings("ignore")
-
-
-def _median_time(fn, repeats: int) -> float:
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
-
-
-def _interleaved_medians(a, b, *, rounds: int, calls: tuple[int, int]) -> tuple[float, float]:
-    """Median call times of ``a`` and ``b``, measured in alternating blocks of ``calls`` calls
-    each, so that a change of the machine's load between them moves both (their ratio is what
-    a row reports)."""
-    a(), b()
-    times: tuple[list[float], list[float]] = ([], [])
-    for _ in range(rounds):
-        for fn, n, out in ((a, calls[0], times[0]), (b, calls[1], times[1])):
-            for _ in range(n):
-                t = time.perf_counter()
-                fn()
-                out.append(time.perf_counter() - t)
-    return statistics.median(times[0]), statistics.median(times[1])
 
 
 def cbf_clf_qp(B: int, seed: int = 0):
@@ -231,7 +208,7 @@ def _original_style_iteration(steps: int) -> float:
 
 def bench_car_rfggd(rows):
     from rfggd_cli.adapt import RFGGD, AdaptSettings
-    from rfggd_cli.adapt.assess import assess, evaluate
+    from rfggd_cli.adapt.assess import assess_and_differentiate, assess_theta
     from rfggd_cli.scenarios.car import car_scenario
 
     sc = car_scenario()
@@ -239,9 +216,9 @@ def bench_car_rfggd(rows):
     opt = RFGGD(sc, 150, AdaptSettings())
 
     def one_iteration():
-        a = assess(sc, theta, 150)  # rollout + all gradients + diagnosis
+        a = assess_and_differentiate(sc, theta, 150)  # rollout + all gradients + diagnosis
         d = opt.direction(a, 5.0)  # LP
-        evaluate(sc, theta + d, 150)  # verification re-roll
+        assess_theta(sc, theta + d, 150)  # verification re-roll
 
     t_it = _median_time(one_iteration, 30)
     t_run = _median_time(lambda: RFGGD(sc, 150, AdaptSettings()).run(theta), 5)

@@ -13,11 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _median(fn, repeats: int) -> float:
-    from bench.__main__ import _median_time
-
-    return _median_time(fn, repeats)
+from bench.timing import _median_time as _median
 
 
 def cbf_clf_qp_eq(B: int, seed: int = 0):

@@ -11,9 +11,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from rfggd_cli.artifacts import prepare_output_dir
 from rfggd_cli.config import load_config
 from rfggd_cli.experiment import run_experiment
+from rfggd_cli.rundir import prepare_output_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = {"initial": "θ₀", "adapted": "nominal RFGGD", "robust": "robust RFGGD"}

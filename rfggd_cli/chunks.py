@@ -1,14 +1,18 @@
 """Work in chunks: each chunk's CSV rows persisted at once, assembled in chunk order.
 
 Sweeps (grid cells) and Monte Carlo evaluations (samples) split their items into chunks of a
-fixed size. A chunk is computed in-process or as a Dask task (:mod:`rfggd_cli.cluster`); as soon
-as it completes its rows are written atomically to ``<dir>/chunk-NNNNN.csv``, so a killed job
-resumes from the chunks on disk, and the assembled table has the same bytes whatever computed
-the chunks (a chunk's rows depend on its items only). ``plan.json`` in the same directory ties
-the files to the work (a digest of the config and the chunking), so that a resume never mixes
-chunks of different work. On a cluster with more worker threads than chunks to compute, a
-sweep's chunk runs as several tasks, one piece of its cells each (:func:`split_tasks`), joined
-into the same chunk file: a grid of a few hundred cells in one chunk still uses every worker.
+fixed size, kept by one :class:`ChunkStore`. A chunk is computed in-process or as a Dask task
+(:func:`compute_chunks`, :mod:`rfggd_cli.cluster`); as soon as it completes its rows are written
+atomically to ``<dir>/chunk-NNNNN.csv``, so a killed job resumes from the chunks on disk, and the
+assembled table has the same bytes whatever computed the chunks (a chunk's rows depend on its
+items only). ``plan.json`` in the same directory ties the files to the work (a digest of the
+config and the chunking), and resuming is strict: a store resumes only chunks of its own plan,
+refuses to resume another plan's, and a store that starts afresh removes every chunk file it
+finds, so no chunk of other work is ever taken for its own. The store's directory is recorded in
+the run directory's manifest, so that ``--overwrite`` removes it. On a cluster with more worker
+threads than chunks to compute, a sweep's chunk runs as several tasks, one piece of its cells
+each (:func:`split_tasks`), joined into the same chunk file: a grid of a few hundred cells in one
+chunk still uses every worker.
 """
 
 from __future__ import annotations
@@ -17,14 +21,16 @@ import hashlib
 import json
 import re
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from rfggd_cli.artifacts import record_artifact, write_json_atomic, write_text_atomic
+from rfggd_cli.errors import ConfigError
 
 PLAN_FILE = "plan.json"
-CHUNK_NAME = re.compile(r"^chunk-\d{5,}\.csv$")  # the names chunk_path gives
+CHUNK_NAME = re.compile(r"^chunk-\d{5,}\.csv$")  # the names ChunkStore.path gives
+Rows = list[list[str]]
 
 
 def split(n: int, size: int) -> list[list[int]]:
@@ -32,17 +38,9 @@ def split(n: int, size: int) -> list[list[int]]:
     return [list(range(i, min(n, i + size))) for i in range(0, n, size)]
 
 
-def chunk_path(directory: Path, i: int) -> Path:
-    return Path(directory) / f"chunk-{i:05d}.csv"
-
-
 def lines(rows: Sequence[Sequence[str]]) -> str:
     """Formatted rows as CSV text (cells are already formatted, contain no commas)."""
     return "".join(",".join(r) + "\n" for r in rows)
-
-
-def read_chunk(path: Path) -> list[list[str]]:
-    return [line.split(",") for line in Path(path).read_text().splitlines()[1:]]
 
 
 def digest(data: Any) -> str:
@@ -50,37 +48,85 @@ def digest(data: Any) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def read_plan(directory: Path) -> Any:
-    """The plan in ``directory`` (None if there is none; ValueError if unreadable)."""
-    path = Path(directory) / PLAN_FILE
-    if not path.exists():
-        return None
-    return json.loads(path.read_text())
+class ChunkStore:
+    """The chunks of one job (module docstring): ``n_items`` items in chunks of ``size``, their
+    rows under the CSV ``header``, persisted in ``directory`` (None: kept in memory only).
 
+    plan: what the chunks are of (a digest of the config, the chunking, …); work: what the job
+    is called in messages (``sweep``); mismatch: what a different plan is, in them (``a sweep
+    of a different config (or chunk size)``).
+    """
 
-def write_plan(directory: Path, plan: Any) -> None:
-    """Write ``plan`` into the chunk directory (created, and recorded in the manifest of the run
-    directory that holds it, so that ``--overwrite`` removes it)."""
-    Path(directory).mkdir(parents=True, exist_ok=True)
-    record_artifact(Path(directory))
-    write_json_atomic(Path(directory) / PLAN_FILE, plan)
+    def __init__(
+        self, directory: Path | None, plan: Mapping[str, Any], n_items: int, size: int,
+        header: str, *, work: str, mismatch: str,
+    ) -> None:  # fmt: skip
+        self.directory = None if directory is None else Path(directory)
+        self.plan, self.header = dict(plan), header
+        self.work, self.mismatch = work, mismatch
+        self.parts = split(n_items, size)
+        self.done: dict[int, Rows] = {}
+        self.resumed = 0
 
+    def path(self, i: int) -> Path:
+        assert self.directory is not None
+        return self.directory / f"chunk-{i:05d}.csv"
 
-def clear_chunks(directory: Path) -> None:
-    """Remove the chunk files of ``directory`` (work of another plan, or of a run that is not
-    resumed), so that none of them is ever taken for work of the plan written next."""
-    for path in Path(directory).glob("chunk-*.csv"):
-        if CHUNK_NAME.match(path.name):
-            path.unlink()
+    def _stored_plan(self) -> Any:
+        assert self.directory is not None
+        path = self.directory / PLAN_FILE
+        if not path.exists():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            problem = f"{path}: unreadable {self.work} plan; rerun with --overwrite"
+            raise ConfigError(problem) from None
 
+    def open(self, *, resume: bool = False) -> None:
+        """Start the work, or with ``resume`` continue it from the chunks on disk: those of this
+        very plan (another plan's: ConfigError naming the directory). Starting afresh removes
+        the chunk files of any earlier work. Writes the plan."""
+        if self.directory is None:
+            return
+        stored = self._stored_plan() if resume and self.directory.exists() else None
+        if stored is not None and stored != self.plan:
+            raise ConfigError(
+                f"{self.directory.parent}: --resume: this directory holds {self.mismatch}; "
+                "rerun with --overwrite or another --out"
+            )
+        if stored is not None:
+            self.done = {i: self._read(i) for i in range(len(self.parts)) if self.path(i).exists()}
+        elif self.directory.is_dir():
+            for path in self.directory.glob("chunk-*.csv"):
+                if CHUNK_NAME.match(path.name):
+                    path.unlink()
+        self.resumed = len(self.done)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        record_artifact(self.directory)  # --overwrite removes the store with the run
+        write_json_atomic(self.directory / PLAN_FILE, self.plan)
 
-def resumed_chunks(directory: Path, n_chunks: int) -> dict[int, list[list[str]]]:
-    """The chunks already on disk."""
-    return {
-        i: read_chunk(chunk_path(directory, i))
-        for i in range(n_chunks)
-        if chunk_path(directory, i).exists()
-    }
+    def _read(self, i: int) -> Rows:
+        return [line.split(",") for line in self.path(i).read_text().splitlines()[1:]]
+
+    @property
+    def todo(self) -> list[int]:
+        """The chunks still to compute, in order."""
+        return [i for i in range(len(self.parts)) if i not in self.done]
+
+    def save(self, i: int, rows: Rows) -> None:
+        """Keep a finished chunk, and persist it at once."""
+        self.done[i] = rows
+        if self.directory is not None:
+            write_text_atomic(self.path(i), self.header + lines(rows))
+
+    def rows(self) -> Rows:
+        """Every chunk's rows, in chunk order (all chunks must be done)."""
+        return [row for i in range(len(self.parts)) for row in self.done[i]]
+
+    def table(self) -> str:
+        """The assembled CSV text: the header, then every row in chunk order."""
+        return self.header + lines(self.rows())
 
 
 TASKS_PER_THREAD = 1  # Dask tasks per worker thread a split sweep aims for: each task has a
@@ -115,10 +161,10 @@ def split_tasks(
 
 def compute_chunks(
     todo: Sequence[int],
-    compute: Callable[[int], list[list[str]]],
-    task: Callable[..., list[list[str]]],
+    compute: Callable[[int], Rows],
+    task: Callable[..., Rows],
     task_args: Callable[[int], tuple],
-    finish: Callable[[int, list[list[str]]], None],
+    finish: Callable[[int, Rows], None],
     *,
     scheduler: str | None = None,
     workers: int | None = None,
@@ -143,7 +189,7 @@ def compute_chunks(
 
     if split is None:  # every chunk one task
         split = lambda i, n: [task_args(i)]  # noqa: E731
-    parts: dict[int, dict[int, list[list[str]]]] = {}
+    parts: dict[int, dict[int, Rows]] = {}
     expected: Counter[int] = Counter()
 
     def tasks_for(threads: int) -> dict[tuple[int, int], tuple]:
@@ -151,7 +197,7 @@ def compute_chunks(
         expected.update(i for i, _ in tasks)
         return tasks
 
-    def piece_done(key: Any, rows: list[list[str]]) -> None:
+    def piece_done(key: Any, rows: Rows) -> None:
         i, j = key
         got = parts.setdefault(i, {})
         got[j] = rows
@@ -162,27 +208,16 @@ def compute_chunks(
     run_tasks(task, tasks_for, piece_done, scheduler=scheduler, workers=workers, name=name)
 
 
-def save_chunk(directory: Path | None, i: int, header: str, rows: list[list[str]]) -> None:
-    """Persist a finished chunk (no-op without a directory)."""
-    if directory is not None:
-        write_text_atomic(chunk_path(directory, i), header + lines(rows))
-
-
 __all__ = [
     "MIN_PIECE",
     "PLAN_FILE",
     "TASKS_PER_THREAD",
-    "chunk_path",
-    "clear_chunks",
+    "ChunkStore",
+    "Rows",
     "compute_chunks",
     "digest",
     "lines",
     "pieces",
-    "read_chunk",
-    "read_plan",
-    "resumed_chunks",
-    "save_chunk",
     "split",
     "split_tasks",
-    "write_plan",
 ]

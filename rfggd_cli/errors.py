@@ -1,10 +1,17 @@
-"""Project exceptions: the library raises, the CLI reports.
+"""Project exceptions and their wording: the library raises, the CLI reports.
 
 Infeasibility of a QP inside a rollout or a sweep is a *result* (recorded per step or cell), not
 an exception; `InfeasibleQP` is only raised where a caller explicitly asked for a solution.
+Messages name the user's key and, for a misspelled name, the closest known one
+(:func:`suggest`: `` (did you mean `x0`?)``).
 """
 
 from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+SUGGEST_CUTOFF = 0.6  # difflib similarity above which a known name is suggested
 
 
 class RfggdError(Exception):
@@ -40,3 +47,9 @@ class SolverError(RfggdError):
 
 class InfeasibleQP(RfggdError):
     """Raised only by APIs that must return a solution (never inside rollouts or sweeps)."""
+
+
+def suggest(word: str, known: Iterable[str]) -> str:
+    """`` (did you mean `x`?)`` for the closest known name, or an empty string."""
+    match = difflib.get_close_matches(word, list(known), n=1, cutoff=SUGGEST_CUTOFF)
+    return f" (did you mean `{match[0]}`?)" if match else ""

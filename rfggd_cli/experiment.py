@@ -1,48 +1,61 @@
 """``run_experiment(config) -> RunResult``: one scenario run, with its adaptation, as artifacts.
 
-* ``adaptation.method: none`` — one closed-loop rollout with the configured θ.
-* ``method: rfggd``, ``mode: offline`` — RFGGD (:mod:`rfggd_cli.adapt`) on the fixed horizon
-  ``steps`` from x₀, at most ``iterations`` iterations (after ``starts`` global starts, if
-  asked); the run reports the initial and the adapted θ. For two-parameter scenarios the
-  time-to-infeasibility map over the parameter box (the config's ``sweep`` grid if it is over the
-  parameters and covers the iterates, else 60 × 60 log-spaced from 0.05 to the parameter bound)
-  is computed as the background of the iterates figure.
-* ``method: rfggd``, ``mode: online`` — receding-horizon adaptation (:mod:`rfggd_cli.online`):
-  RFGGD on an H-step look-ahead before every control step (H = ``horizon``; H = 0 keeps θ
-  constant). The same run with constant θ₀ is written beside it (``trajectory_initial.csv``)
-  for the comparison figure and animation.
+One function per ``adaptation.mode`` computes the closed loop:
 
-Artifacts (DESIGN.md §6): config.yaml first, trajectory.csv (+ trajectory_initial.csv,
-iterations.csv, heatmap.csv for an offline adaptation), figures, and metrics.json last.
+* :func:`run_constant` (``adaptation.method: none``): one rollout with the configured θ;
+* :func:`run_offline` (a method, ``mode: offline``): the method (RFGGD, :mod:`rfggd_cli.adapt`,
+  or a black-box one) on the fixed horizon ``steps`` from x₀, at most ``iterations``
+  iterations (after ``starts`` global starts, if asked), then the final θ's closed loop;
+* :func:`run_online_mode` (RFGGD, ``mode: online``): receding-horizon adaptation
+  (:mod:`rfggd_cli.online`) with an H-step look-ahead before every control step
+  (H = ``horizon``; H = 0 keeps θ constant), and beside it the same run with constant θ₀
+  (``trajectory_initial.csv``) for the comparison figure and animation;
+
+then robust RFGGD (``adaptation.robust``) and a Monte Carlo evaluation (an uncertainty block,
+:mod:`rfggd_cli.uncertainty`) when configured, and :func:`write_run` writes the directory
+(DESIGN.md §6): config.yaml first, trajectory.csv (+ trajectory_initial.csv, iterations.csv,
+and heatmap.csv for a two-parameter offline adaptation: the map behind the iterates,
+:func:`rfggd_cli.grid.parameter_heatmap`), robustness.csv, figures, metrics.json last.
 ``wall_seconds`` counts the computation and CSV writing, not figure drawing.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rfggd_cli.adapt.assess import limiting_at_failure
 from rfggd_cli.adapt.method import Problem, make_method, run_method
-from rfggd_cli.adapt.registry import VARIANT_OF
-from rfggd_cli.adapt.rfggd import AdaptResult, AdaptSettings, adapt_result
+from rfggd_cli.adapt.rfggd import AdaptResult, adapt_result
+from rfggd_cli.adapt.robust import RobustResult, RobustRFGGD
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, dump_config_yaml
-from rfggd_cli.figure_process import draw_figures_early
-from rfggd_cli.progress import progress_bar
+from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.errors import ConfigError
+from rfggd_cli.figure_process import IN_PROCESS
+from rfggd_cli.grid import parameter_heatmap
+from rfggd_cli.metrics import adaptation_metrics, reward_mean, rollout_metrics
+from rfggd_cli.online import run_online
+from rfggd_cli.progress import SILENT, Progress
 from rfggd_cli.rollout import Rollout, rollout
-from rfggd_cli.rundir import finish_directory
-from rfggd_cli.scenarios import Scenario, build_scenario
-from rfggd_cli.tables import iterations_table, trajectory_table
+from rfggd_cli.rundir import (
+    CONFIG,
+    HEATMAP,
+    ITERATIONS,
+    ROBUST_ITERATIONS,
+    ROBUSTNESS,
+    RUN_LATER_ARTIFACTS,
+    TRAJECTORY,
+    TRAJECTORY_INITIAL,
+    FigureDrawer,
+    finish_directory,
+)
+from rfggd_cli.scenarios import build_scenario
+from rfggd_cli.tables import Table, iterations_table, trajectory_table
 from rfggd_cli.uncertainty import run_robustness
-
-DEFAULT_BUDGET = 200  # rollouts of a black-box method when adaptation.budget is not set
-LATER_ARTIFACTS = ("heatmap.csv", "robust_iterations.csv", "robustness.csv")  # after early figures
 
 
 @dataclass
@@ -60,35 +73,10 @@ class RunResult:
         m = self.metrics
         lines = []
         if "initial_time_to_infeasibility" in m:
-            lines.append(
-                f"time to infeasibility: {m['initial_time_to_infeasibility']} -> "
-                f"{m['final_time_to_infeasibility']} of {m['max_steps']} steps "
-                f"in {m['iterations']} iterations"
-            )
-            lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
-            limit = (m.get("info") or {}).get("max_feasible_steps")
-            if limit is not None and m["final_time_to_infeasibility"] >= limit:
-                lines.append(f"the physical limit: no θ is feasible for more than {limit} steps")
-            elif m["final_time_to_infeasibility"] < m["max_steps"]:
-                lines.append(
-                    f"not feasible: no θ found that keeps all {m['max_steps']} steps feasible; "
-                    f"the best reaches {m['final_time_to_infeasibility']} steps "
-                    f"(stopped: {m['stop_reason']}; limited by {_limiting(m)})"
-                )
+            lines += _offline_lines(m)
         elif "horizon" in m:
-            tti = m["time_to_infeasibility"]
-            const = m.get("constant_time_to_infeasibility")
-            lines.append(
-                f"online RFGGD, H = {m['horizon']}: feasible for {tti} of {m['max_steps']} steps"
-                + (f" (constant θ: {const})" if const is not None else "")
-                + f"; {m['accepted_updates']} accepted updates"
-            )
-            lines.append(f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}")
+            lines += _online_lines(m)
             if m.get("constant_reward_mean") is not None:
-                lines.append(
-                    f"reward mean: {m['reward_mean']:.4g} "
-                    f"(constant θ: {m['constant_reward_mean']:.4g})"
-                )
                 return [*lines, f"wall time: {m['wall_seconds']:.3f} s"]
         else:
             tti = m["time_to_infeasibility"]
@@ -99,6 +87,41 @@ class RunResult:
         lines += _robustness_lines(m)
         lines.append(f"wall time: {m['wall_seconds']:.3f} s")
         return lines
+
+
+def _offline_lines(m: dict[str, Any]) -> list[str]:
+    lines = [
+        f"time to infeasibility: {m['initial_time_to_infeasibility']} -> "
+        f"{m['final_time_to_infeasibility']} of {m['max_steps']} steps "
+        f"in {m['iterations']} iterations",
+        f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}",
+    ]
+    limit = (m.get("info") or {}).get("max_feasible_steps")
+    if limit is not None and m["final_time_to_infeasibility"] >= limit:
+        lines.append(f"the physical limit: no θ is feasible for more than {limit} steps")
+    elif m["final_time_to_infeasibility"] < m["max_steps"]:
+        lines.append(
+            f"not feasible: no θ found that keeps all {m['max_steps']} steps feasible; "
+            f"the best reaches {m['final_time_to_infeasibility']} steps "
+            f"(stopped: {m['stop_reason']}; limited by {_limiting(m)})"
+        )
+    return lines
+
+
+def _online_lines(m: dict[str, Any]) -> list[str]:
+    tti = m["time_to_infeasibility"]
+    const = m.get("constant_time_to_infeasibility")
+    lines = [
+        f"online RFGGD, H = {m['horizon']}: feasible for {tti} of {m['max_steps']} steps"
+        + (f" (constant θ: {const})" if const is not None else "")
+        + f"; {m['accepted_updates']} accepted updates",
+        f"params: {_fmt(m['params_initial'])} -> {_fmt(m['params_final'])}",
+    ]
+    if m.get("constant_reward_mean") is not None:
+        lines.append(
+            f"reward mean: {m['reward_mean']:.4g} (constant θ: {m['constant_reward_mean']:.4g})"
+        )
+    return lines
 
 
 def _robustness_lines(metrics: dict[str, Any]) -> list[str]:
@@ -128,208 +151,210 @@ def _fmt(params: dict[str, float]) -> str:
     return ", ".join(f"{k} = {v:.4g}" for k, v in params.items())
 
 
+# -- one function per mode ------------------------------------------------------------------------
+
+
+@dataclass
+class ClosedLoop:
+    """What a mode computed: the final closed loop, its part of the metrics, and what the
+    directory shows beside it (the adaptation history, per-step θ and look-aheads of an online
+    run, the constant-θ companion run)."""
+
+    roll: Rollout
+    metrics: dict[str, Any] = field(default_factory=dict)
+    adaptation: AdaptResult | None = None
+    theta_path: np.ndarray | None = None
+    lookahead: list[tuple[int, tuple[str, ...]]] | None = None
+    constant: Rollout | None = None
+
+
+def run_constant(config: ExperimentConfig, scenario: Scenario) -> ClosedLoop:
+    """One rollout with the configured θ."""
+    return ClosedLoop(rollout(scenario, scenario.theta0, config.steps,
+                              backend=config.controller.backend))  # fmt: skip
+
+
 def run_offline(
-    config: ExperimentConfig, scenario: Scenario, *, callback: Any = None, seed: int | None = None
-) -> AdaptResult:
+    config: ExperimentConfig, scenario: Scenario, *, progress: Progress = SILENT
+) -> ClosedLoop:
     """The configured method on the whole horizon from x₀, under ``adaptation.budget``."""
     a = config.adaptation
-    budget = a.budget if a.budget is not None else (math.inf if a.uses_rfggd() else DEFAULT_BUDGET)
-    settings = adapt_settings(config)
-    problem = Problem(scenario, config.steps, backend=config.controller.backend, budget=budget,
-                      seed=config.seed if seed is None else seed)  # fmt: skip
-    run = run_method(make_method(a.method, settings), problem, callback=callback)
+    problem = Problem(scenario, config.steps, backend=config.controller.backend,
+                      budget=a.rollout_budget(), seed=config.seed)  # fmt: skip
+    with progress.task(f"{a.method} (offline)") as bar:
+        run = run_method(make_method(a.method, config.adapt_settings()), problem,
+                         callback=bar.advance)  # fmt: skip
     result = adapt_result(run)
     result.method = a.method
-    return result
+    return ClosedLoop(result.roll, adaptation_metrics(scenario, result), adaptation=result)
 
 
-def adapt_settings(config: ExperimentConfig) -> AdaptSettings:
-    """The RFGGD settings of a config: every ``adaptation:`` key AdaptSettings knows, the QP
-    backend of ``controller.backend`` and the config's ``seed`` (global starts)."""
-    a = config.adaptation
-    names = [f.name for f in fields(AdaptSettings) if f.name not in ("backend", "seed")]
-    values = {n: getattr(a, n) for n in names}
-    values["variant"] = VARIANT_OF.get(a.method, a.variant)
-    return AdaptSettings(**values, seed=config.seed, backend=config.controller.backend)
-
-
-def base_metrics(config: ExperimentConfig, scenario: Scenario, roll: Rollout) -> dict[str, Any]:
-    """Metrics every run has (DESIGN.md §6)."""
-    tti = int(roll.time_to_infeasibility[0])
-    rewards = roll.rewards[:tti, 0]
-    has_reward = scenario.reward is not None
-    return {
-        "scenario": config.scenario,
-        "status": "complete",
-        "dt": config.dt,
-        "max_steps": config.steps,
-        "time_to_infeasibility": tti,
-        "time_to_infeasibility_seconds": tti * config.dt,
-        "feasible": bool(roll.feasible[0]),
-        "param_names": list(scenario.param_names),
-        "params": scenario.params_dict(roll.theta[0]),
-        "states": list(scenario.dynamics.state_names),
-        "inputs": list(scenario.dynamics.input_names),
-        "certificates": [c.name for c in scenario.controller.certificates],
-        "reward_sum": float(np.sum(rewards)) if has_reward else None,
-        "reward_mean": float(np.mean(rewards)) if has_reward and tti else None,
-        "limiting": list(limiting_at_failure(scenario, roll, 0)),
-        "info": dict(scenario.info),
-    }
-
-
-def run_experiment(
-    config: ExperimentConfig,
-    *,
-    out_dir: Path | None = None,
-    progress: bool = False,
+def run_online_mode(
+    config: ExperimentConfig, scenario: Scenario, *, progress: Progress = SILENT,
     companion: bool = True,
-    resume: bool = False,
-    workers: int | None = None,
-    scheduler: str | None = None,
-) -> RunResult:
-    """Run the configured experiment; write artifacts into ``out_dir`` if given.
+) -> ClosedLoop:  # fmt: skip
+    """Online RFGGD with the configured look-ahead; with ``companion``, the constant-θ₀ run
+    beside it (its time to infeasibility and reward mean in the metrics)."""
+    online = run_online(scenario, config.steps, config.adaptation.horizon,
+                        config.adapt_settings(), progress=progress)  # fmt: skip
+    out = ClosedLoop(online.roll, online.metrics(scenario), theta_path=online.theta_path,
+                     lookahead=online.lookahead)  # fmt: skip
+    if companion:
+        out.constant = run_constant(config, scenario).roll
+        T0 = int(out.constant.time_to_infeasibility[0])
+        out.metrics["constant_time_to_infeasibility"] = T0
+        if scenario.reward is not None and T0:
+            out.metrics["constant_reward_mean"] = reward_mean(scenario, out.constant)
+    return out
 
-    ``companion=False`` skips the constant-θ comparison run of an online adaptation (the
-    compare command runs H = 0 itself). With an uncertainty block, θ₀, the adapted θ and the
-    robust θ (``adaptation.robust``) are evaluated on ``uncertainty.samples`` Monte Carlo
-    samples (:mod:`rfggd_cli.uncertainty`), in chunks, on Dask with ``workers``/``scheduler``,
-    reusing the chunks of an interrupted run with ``resume``.
-    """
-    start = time.perf_counter()
-    scenario = build_scenario(config)
-    theta0 = scenario.theta0
+
+def closed_loop(
+    config: ExperimentConfig, scenario: Scenario, *, progress: Progress = SILENT,
+    companion: bool = True,
+) -> ClosedLoop:  # fmt: skip
+    """The closed loop of the config's adaptation mode (module docstring)."""
     a = config.adaptation
-    adapted: AdaptResult | None = None
-    theta_path = constant = lookahead = None
     if a.uses_rfggd() and a.mode == "online":
-        from rfggd_cli.online import run_online
+        return run_online_mode(config, scenario, progress=progress, companion=companion)
+    if a.method not in ("none", "constant"):
+        return run_offline(config, scenario, progress=progress)
+    return run_constant(config, scenario)
 
-        online = run_online(
-            scenario, config.steps, a.horizon, adapt_settings(config), progress=progress
-        )
-        roll, theta_path, extra = online.roll, online.theta_path, online.metrics(scenario)
-        lookahead = online.lookahead
-        if companion:
-            constant = rollout(scenario, theta0, config.steps, backend=config.controller.backend)
-            T0 = int(constant.time_to_infeasibility[0])
-            extra["constant_time_to_infeasibility"] = T0
-            if scenario.reward is not None and T0:
-                extra["constant_reward_mean"] = float(np.mean(constant.rewards[:T0, 0]))
-    elif a.method not in ("none", "constant"):
-        with progress_bar(progress, f"{a.method} (offline)") as bar:
-            adapted = run_offline(config, scenario, callback=bar.advance)
-        roll, extra = adapted.roll, adaptation_metrics(scenario, adapted)
-    else:
-        roll, extra = rollout(scenario, theta0, config.steps, backend=config.controller.backend), {}
-    robust = None
-    if a.robust is not None:
-        from rfggd_cli.adapt.robust import RobustRFGGD
 
-        base = adapted.theta if adapted is not None else theta0
-        robust = RobustRFGGD(config, scenario, adapt_settings(config)).run(base)
-        extra["robust"] = {
+def run_robust(
+    config: ExperimentConfig, scenario: Scenario, start: np.ndarray
+) -> tuple[RobustResult, dict[str, Any]]:
+    """Robust RFGGD from ``start`` (the adapted θ, or θ₀) and its part of the metrics."""
+    a, u = config.adaptation, config.uncertainty
+    assert a.robust is not None and u is not None
+    robust = RobustRFGGD(
+        scenario, config.steps, model=u.sample_model(), seed=u.seed, robust=a.robust.settings(),
+        settings=config.adapt_settings(),
+    ).run(start)  # fmt: skip
+    return robust, {
+        "robust": {
             "params": scenario.params_dict(robust.theta),
             "iterations": robust.iterations,
             "stop_reason": robust.stop_reason,
             "rollouts": robust.rollouts,
             "sensitivity_passes": robust.sensitivity_passes,
         }
-    metrics = base_metrics(config, scenario, roll) | extra
-    result = RunResult(metrics, out_dir, roll, adapted, theta_path)
-    labelled = {"initial": theta0}
-    if adapted is not None:
-        labelled["adapted"] = adapted.theta
-    if robust is not None:
-        labelled["robust"] = robust.theta
-    if out_dir is None:
-        if config.uncertainty is not None:
-            found = run_robustness(config, labelled, workers=workers, scheduler=scheduler)
-            metrics["robustness"] = found.summary
-            if found.auto_workers:
-                metrics["robustness_workers"] = found.auto_workers
-        metrics["wall_seconds"] = time.perf_counter() - start
-        return result
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out_dir / "config.yaml", dump_config_yaml(config))
-    table = trajectory_table(scenario, roll, 0, theta_path, lookahead)
-    _write(out_dir / "trajectory.csv", table, result)
-    if constant is not None:  # the constant-parameter run, for the comparison figures
-        _write(out_dir / "trajectory_initial.csv", trajectory_table(scenario, constant), result)
-    if adapted is not None:
-        _write(
-            out_dir / "trajectory_initial.csv",
-            trajectory_table(scenario, adapted.initial_roll),
-            result,
-        )
-        _write(out_dir / "iterations.csv", iterations_table(scenario, adapted.history), result)
-    # the figures of the CSVs above, drawn by the command's figure process (if it has one)
-    # while the artifacts still to come are computed
-    draw_figures_early(out_dir, metrics, pending=LATER_ARTIFACTS)
-    if adapted is not None and len(scenario.param_names) == 2:
-        from rfggd_cli.sweep import parameter_heatmap
-
-        pts = np.array([c.theta for c in adapted.history])
-        _write(out_dir / "heatmap.csv", parameter_heatmap(config, scenario, pts), result)
-    if robust is not None:
-        _write(
-            out_dir / "robust_iterations.csv", iterations_table(scenario, robust.history), result
-        )
-    if config.uncertainty is not None:
-        found = run_robustness(config, labelled, out_dir=out_dir, resume=resume,
-                               workers=workers, scheduler=scheduler, progress=progress)  # fmt: skip
-        metrics["robustness"] = found.summary
-        metrics["robustness_chunks"] = {"computed": found.computed_chunks,
-                                        "resumed": found.resumed_chunks}  # fmt: skip
-        if found.auto_workers:
-            metrics["robustness_workers"] = found.auto_workers
-        result.files.append(out_dir / "robustness.csv")
-    result.files += finish_directory(out_dir, metrics, start)
-    return result
-
-
-def _write(path: Path, table: tuple[list[str], list[list]], result: RunResult) -> None:
-    write_csv_atomic(path, table[0], table[1])
-    result.files.append(path)
-
-
-def adaptation_metrics(scenario: Scenario, res: AdaptResult) -> dict[str, Any]:
-    """The adaptation part of metrics.json (DESIGN.md §6)."""
-    accepted = [c for c in res.history if c.accepted]
-    return {
-        "adaptation": res.method,
-        "initial_time_to_infeasibility": res.initial_time_to_infeasibility,
-        "final_time_to_infeasibility": res.final_time_to_infeasibility,
-        "iterations": res.iterations,
-        "accepted_steps": len([c for c in accepted if c.iteration > 0]),
-        "candidates": len([c for c in res.history if c.iteration > 0]),
-        "stop_reason": res.stop_reason,
-        "rollouts": res.rollouts,
-        "sensitivity_passes": res.sensitivity_passes,
-        "starts": 0 if res.start_thetas is None else len(res.start_thetas),
-        "start": res.start,
-        "params_initial": scenario.params_dict(res.initial_roll.theta[0]),
-        "params_final": scenario.params_dict(res.theta),
-        "initial_reward_mean": _reward_mean(scenario, res.initial_roll),
-        "time_to_infeasibility_per_iteration": _per_iteration(res),
     }
 
 
-def _reward_mean(scenario: Scenario, roll: Rollout) -> float | None:
-    """Mean reward over the feasible steps of cell 0 (None without a reward or a step)."""
-    T = int(roll.time_to_infeasibility[0])
-    return float(np.mean(roll.rewards[:T, 0])) if scenario.reward is not None and T else None
+# -- the run ----------------------------------------------------------------------------------
 
 
-def _per_iteration(res: AdaptResult) -> list[int]:
-    """Time to infeasibility of the current iterate after each iteration (0 = initial θ₀); with
-    global starts, of the iterates of the start the run chose (``res.start``), from its point."""
-    mine = [c for c in res.history if c.start == res.start and c.accepted]
-    out = [res.initial_time_to_infeasibility]
-    current = next((c.time_to_infeasibility for c in mine if c.iteration == 0), out[0])
-    for it in range(1, res.iterations + 1):
-        acc = [c.time_to_infeasibility for c in mine if c.iteration == it]
-        current = acc[-1] if acc else current
-        out.append(current)
-    return out
+def run_experiment(
+    config: ExperimentConfig,
+    *,
+    out_dir: Path | None = None,
+    progress: Progress = SILENT,
+    companion: bool = True,
+    resume: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    figures: FigureDrawer = IN_PROCESS,
+) -> RunResult:
+    """Run the configured experiment (module docstring); write artifacts into ``out_dir`` if
+    given, their figures drawn by ``figures``.
+
+    ``companion=False`` skips the constant-θ comparison run of an online adaptation. With an
+    uncertainty block, θ₀, the adapted θ and the robust θ (``adaptation.robust``) are evaluated
+    on ``uncertainty.samples`` Monte Carlo samples, in chunks, on Dask with
+    ``workers``/``scheduler``, reusing the chunks of an interrupted run with ``resume`` (a
+    directory holding another config's run is not resumed: ConfigError).
+    """
+    start = time.perf_counter()
+    if resume and out_dir is not None:
+        _check_resume(Path(out_dir), config)
+    scenario = build_scenario(config)
+    loop = closed_loop(config, scenario, progress=progress, companion=companion)
+    labelled = {"initial": scenario.theta0}
+    if loop.adaptation is not None:
+        labelled["adapted"] = loop.adaptation.theta
+    robust = None
+    if config.adaptation.robust is not None:
+        base = loop.adaptation.theta if loop.adaptation is not None else scenario.theta0
+        robust, extra = run_robust(config, scenario, base)
+        loop.metrics |= extra
+        labelled["robust"] = robust.theta
+    metrics = rollout_metrics(config.scenario, config.dt, config.steps, scenario, loop.roll)
+    metrics |= loop.metrics
+    result = RunResult(metrics, out_dir, loop.roll, loop.adaptation, loop.theta_path)
+    if out_dir is None:
+        if config.uncertainty is not None:
+            found = run_robustness(config, labelled, scenario=scenario, workers=workers,
+                                   scheduler=scheduler)  # fmt: skip
+            _robustness_metrics(metrics, found, written=False)
+        metrics["wall_seconds"] = time.perf_counter() - start
+        return result
+    write_run(Path(out_dir), config, scenario, loop, robust, result, figures)
+    if config.uncertainty is not None:
+        found = run_robustness(config, labelled, scenario=scenario, out_dir=Path(out_dir),
+                               resume=resume, workers=workers, scheduler=scheduler,
+                               progress=progress)  # fmt: skip
+        _robustness_metrics(metrics, found, written=True)
+        result.files.append(Path(out_dir) / ROBUSTNESS)
+    result.files += finish_directory(Path(out_dir), metrics, start, figures)
+    return result
+
+
+def _check_resume(out_dir: Path, config: ExperimentConfig) -> None:
+    """A run is resumed only into a directory of the same config (its chunks are reused)."""
+    path = out_dir / CONFIG
+    if path.is_file() and path.read_text(encoding="utf-8") != dump_config_yaml(config):
+        raise ConfigError(
+            f"{out_dir}: --resume: this directory holds a run of a different config; rerun "
+            "with --overwrite or another --out"
+        )
+
+
+def _robustness_metrics(metrics: dict[str, Any], found: Any, *, written: bool) -> None:
+    metrics["robustness"] = found.summary
+    if written:
+        metrics["robustness_chunks"] = {"computed": found.computed_chunks,
+                                        "resumed": found.resumed_chunks}  # fmt: skip
+    if found.auto_workers:
+        metrics["robustness_workers"] = found.auto_workers
+
+
+def write_run(
+    out_dir: Path, config: ExperimentConfig, scenario: Scenario, loop: ClosedLoop,
+    robust: RobustResult | None, result: RunResult, figures: FigureDrawer,
+) -> None:  # fmt: skip
+    """The run's config and CSVs; the figures that read only them start while the companion
+    heatmap and the Monte Carlo tables are computed (``RUN_LATER_ARTIFACTS``)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out_dir / CONFIG, dump_config_yaml(config))
+
+    def write(name: str, table: Table) -> None:
+        write_csv_atomic(out_dir / name, table[0], table[1])
+        result.files.append(out_dir / name)
+
+    write(TRAJECTORY, trajectory_table(scenario, loop.roll, 0, loop.theta_path, loop.lookahead))
+    if loop.constant is not None:  # the constant-parameter run, for the comparison figures
+        write(TRAJECTORY_INITIAL, trajectory_table(scenario, loop.constant))
+    adapted = loop.adaptation
+    if adapted is not None:
+        write(TRAJECTORY_INITIAL, trajectory_table(scenario, adapted.initial_roll))
+        write(ITERATIONS, iterations_table(scenario, adapted.history))
+    figures.early(out_dir, result.metrics, pending=RUN_LATER_ARTIFACTS)
+    if adapted is not None and len(scenario.param_names) == 2:
+        pts = np.array([c.theta for c in adapted.history])
+        write(HEATMAP, parameter_heatmap(config, scenario, pts))
+    if robust is not None:
+        write(ROBUST_ITERATIONS, iterations_table(scenario, robust.history))
+
+
+__all__ = [
+    "ClosedLoop",
+    "RunResult",
+    "closed_loop",
+    "run_constant",
+    "run_experiment",
+    "run_offline",
+    "run_online_mode",
+    "run_robust",
+    "write_run",
+]

@@ -27,7 +27,7 @@ from collections.abc import Mapping
 
 import sympy
 
-from rfggd_cli.config.messages import suggest
+from rfggd_cli.errors import suggest
 
 FUNCTIONS = {
     "sin": sympy.sin,

@@ -5,12 +5,16 @@ nothing the computation produces. On a machine with a second core that time can 
 computation: the command forks a **figure process** before it starts computing. The child
 imports :mod:`rfggd_cli.plots` at once, then waits. The figures are drawn in waves, by the code
 in-process drawing runs (:func:`rfggd_cli.plots.redraw.redraw_ready`): once the trajectory and
-iteration CSVs of a run are written, :func:`draw_figures_early` hands the child the directory,
+iteration CSVs of a run are written, :meth:`FigureProcess.early` hands the child the directory,
 the metrics and the artifacts still to come (``pending``: the companion heatmap, Monte Carlo
 tables), and it draws the figures that read none of them while the command computes the rest;
-:func:`draw_figures` (at :func:`rfggd_cli.rundir.finish_directory`) asks for the others, and the
-child answers with every path it wrote, in table order, and what they drew
+:meth:`FigureProcess.final` (at :func:`rfggd_cli.rundir.finish_directory`) asks for the others,
+and the child answers with every path it wrote, in table order, and what they drew
 (:func:`rfggd_cli.figure_records.drawn_records`), and exits.
+
+Who draws is explicit: the command starts a figure process with :func:`drawing_in_child` and
+hands it to its job as the job's figure drawer (:class:`rfggd_cli.rundir.FigureDrawer`); a job
+given none draws in its own process (:data:`IN_PROCESS`).
 
 The child is only an accelerator; the figures and every message are those of in-process
 drawing:
@@ -27,7 +31,8 @@ drawing:
 * a process forked from the command later (a local Dask worker, :mod:`rfggd_cli.cluster`)
   closes its copies of the command's pipe ends at once (:func:`_forget_in_forked_child`): the
   command stays the only writer of the request pipe, so the child still sees its end when the
-  command dies, and a worker never kills or talks to the figure process.
+  command dies, and a worker never kills or talks to the figure process (the live figure
+  processes are kept in ``_LIVE`` for that, and only for that).
 
 Messages are pickles behind their 8-byte length, over two pipes; both ends are this package's
 own processes. Measured on ``rfggd run configs/car.yaml`` (2 cores): the child's import and the
@@ -42,12 +47,14 @@ import pickle
 import signal
 import sys
 import threading
+import weakref
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any, NoReturn
 
-_ACTIVE: FigureProcess | None = None  # the figure process of the command now running
+# the figure processes of this process, closed in a process forked from it (module docstring)
+_LIVE: weakref.WeakSet[FigureProcess] = weakref.WeakSet()
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -86,6 +93,21 @@ def can_fork() -> bool:
     return sys.platform == "linux" and hasattr(os, "fork") and threading.active_count() == 1
 
 
+class InProcessFigures:
+    """Figures drawn in this process, all at the end (:func:`rfggd_cli.plots.redraw`)."""
+
+    def early(self, run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None:
+        """Nothing yet: every figure is drawn by :meth:`final`."""
+
+    def final(self, run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+        from rfggd_cli.plots.redraw import redraw  # matplotlib: only where figures are drawn
+
+        return redraw(run_dir, metrics)
+
+
+IN_PROCESS = InProcessFigures()
+
+
 class FigureProcess:
     """A forked child that imports the figure modules now and draws one directory later."""
 
@@ -113,7 +135,9 @@ class FigureProcess:
                 os._exit(1)
         os.close(request_r)
         os.close(answer_w)
-        return cls(pid, request_w, answer_r)
+        process = cls(pid, request_w, answer_r)
+        _LIVE.add(process)
+        return process
 
     def early(self, run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None:
         """Let the child draw now the figures of ``run_dir`` that read none of ``pending``
@@ -122,6 +146,12 @@ class FigureProcess:
         if self._request is not None:
             with suppress(OSError):  # EPIPE: the child is gone, redraw() draws in-process
                 _send(self._request, ("wave", str(run_dir), dict(metrics), tuple(pending)))
+
+    def final(self, run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+        """Every figure of ``run_dir`` (those of earlier waves included), in table order: the
+        child's, or, when it drew none (already asked once, gone, or failed), drawn here."""
+        paths = self.redraw(run_dir, metrics)
+        return paths if paths is not None else IN_PROCESS.final(run_dir, metrics)
 
     def redraw(self, run_dir: Path, metrics: Mapping[str, Any]) -> list[Path] | None:
         """Every figure of ``run_dir`` drawn by the child (those of earlier waves included):
@@ -161,6 +191,7 @@ class FigureProcess:
             with suppress(ChildProcessError):
                 os.waitpid(self.pid, 0)
             self.pid = 0
+        _LIVE.discard(self)
 
 
 def _serve(request: int, answer: int) -> NoReturn:
@@ -205,57 +236,34 @@ def _serve(request: int, answer: int) -> NoReturn:
 
 @contextmanager
 def drawing_in_child(enabled: bool = True) -> Iterator[FigureProcess | None]:
-    """While the block runs, :func:`draw_figures` uses a figure process started here (when
-    ``enabled``, :func:`can_fork` and matplotlib is not imported yet); closed on the way out."""
-    global _ACTIVE
+    """A figure process for the block's figures (when ``enabled``, :func:`can_fork` and
+    matplotlib is not imported yet), else None (draw in-process: :data:`IN_PROCESS`); closed on
+    the way out."""
     process = None
     if enabled and "matplotlib" not in sys.modules:
         process = FigureProcess.start()
-    previous, _ACTIVE = _ACTIVE, process
     try:
         yield process
     finally:
-        _ACTIVE = previous
         if process is not None:
             process.close()
 
 
 def _forget_in_forked_child() -> None:
     """In a process forked from the command (not the figure process, forked before the command
-    knows it): close the command's ends of the figure process's pipes and forget it."""
-    global _ACTIVE
-    process, _ACTIVE = _ACTIVE, None
-    if process is not None:
+    knows it): close the command's ends of the figure processes' pipes and forget them."""
+    for process in list(_LIVE):
         for fd in (process._request, process._answer):
             if fd is not None:
                 with suppress(OSError):
                     os.close(fd)
         process._request = process._answer = None
         process.pid = 0
+    _LIVE.clear()
 
 
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_in_forked_child)
 
 
-def draw_figures_early(run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None:
-    """Start the figures of ``run_dir`` that read none of the ``pending`` artifacts, when the
-    running command has a figure process (:meth:`FigureProcess.early`); else nothing: they
-    are drawn with the rest by :func:`draw_figures`."""
-    if _ACTIVE is not None:
-        _ACTIVE.early(run_dir, metrics, pending)
-
-
-def draw_figures(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
-    """Every figure ``run_dir`` supports (:func:`rfggd_cli.plots.redraw`): by the running
-    command's figure process if it has one and it answers, else in this process."""
-    if _ACTIVE is not None:
-        paths = _ACTIVE.redraw(run_dir, metrics)
-        if paths is not None:
-            return paths
-    from rfggd_cli.plots import redraw
-
-    return redraw(run_dir, metrics)
-
-
-__all__ = ["FigureProcess", "can_fork", "draw_figures", "draw_figures_early", "drawing_in_child"]
+__all__ = ["IN_PROCESS", "FigureProcess", "InProcessFigures", "can_fork", "drawing_in_child"]

@@ -1,10 +1,12 @@
-r"""What the figures written by this process drew, as plain data, by output path.
+r"""What the figures written by this process drew, as plain data, by output path, when asked.
 
-The figure modules record every PNG and GIF it writes here (:func:`record`), and
-:func:`drawn` returns the record (module docstring of :mod:`rfggd_cli.plots.style`). This module
-imports no matplotlib, so a process that had its figures drawn by a figure process
-(:mod:`rfggd_cli.figure_process`) can :func:`adopt_drawn` the child's records without importing
-it.
+Describing a figure copies every line, mesh and text it holds, which only tests read: so nothing
+is recorded until :func:`record_figures` switches recording on (the test suite does, for the
+whole session). Then the figure modules record every PNG and GIF they write here
+(:func:`record`), and :func:`drawn` returns the record (module docstring of
+:mod:`rfggd_cli.plots.describe`). This module imports no matplotlib, so a process that had its
+figures drawn by a figure process (:mod:`rfggd_cli.figure_process`, forked from it: it records
+when its parent does) can :func:`adopt_drawn` the child's records without importing it.
 """
 
 from __future__ import annotations
@@ -18,6 +20,19 @@ from typing import Any
 MAX_DRAWN = 256  # figures whose drawn data is kept per process (see drawn())
 
 _DRAWN: dict[str, tuple[tuple[int, int, int], dict[str, Any]]] = {}
+_RECORDING = False  # whether figures are described and recorded (record_figures)
+
+
+def record_figures(enabled: bool = True) -> None:
+    """Switch the recording of what figures drew on (or off) for this process (and the
+    processes forked from it later)."""
+    global _RECORDING
+    _RECORDING = enabled
+
+
+def recording() -> bool:
+    """Whether figures written now are described and recorded."""
+    return _RECORDING
 
 
 def _key(path: Path) -> str:
@@ -64,10 +79,11 @@ def drawn(path: Path) -> dict[str, Any]:
 
     A PNG: ``{"kind": "png", "dpi", "size", "suptitle", "axes"}``; a GIF: ``{"kind": "gif",
     "dpi", "fps", "frames"}`` with one ``{"size", "suptitle", "axes"}`` per frame, in order.
-    ``size`` is the figure size in inches and ``axes`` holds one :func:`describe_axes` entry per
-    axes of the figure (colour bars included). Raises KeyError when this process has not
-    written ``path``, or the file was removed or replaced since. The record is a copy: changing
-    it changes nothing.
+    ``size`` is the figure size in inches and ``axes`` holds one
+    :func:`~rfggd_cli.plots.describe.describe_axes` entry per axes of the figure (colour bars
+    included). Raises KeyError when this process has not written ``path`` while recording
+    (:func:`record_figures`), or the file was removed or replaced since. The record is a copy:
+    changing it changes nothing.
     """
     key = _key(path)
     if key not in _DRAWN:
@@ -82,4 +98,13 @@ def drawn(path: Path) -> dict[str, Any]:
     return copy.deepcopy(description)
 
 
-__all__ = ["MAX_DRAWN", "DrawnRecords", "adopt_drawn", "drawn", "drawn_records", "record"]
+__all__ = [
+    "MAX_DRAWN",
+    "DrawnRecords",
+    "adopt_drawn",
+    "drawn",
+    "drawn_records",
+    "record",
+    "record_figures",
+    "recording",
+]

@@ -4,18 +4,18 @@ At control step k (state x_k, parameters θ_k):
 
 1. roll out H steps ahead from (t_k, x_k) with θ_k and differentiate;
 2. adapt: Case 1 (∇θR over the look-ahead) when the look-ahead is feasible, Case 2 (the
-   infeasibility at the failing look-ahead step) otherwise. ``verified``: one trust-region step
-   (:mod:`rfggd_cli.adapt.backtrack`) whose radii Δ, Δ·shrink, … (at most ``MAX_TRIES``, not below
-   ``trust_radius_min``) are evaluated as one batched rollout; the first acceptable candidate
-   wins, a rejection of all keeps θ and shrinks Δ (floored at ``trust_radius_min``), an acceptance
-   grows it. While the look-ahead is still infeasible after an accepted step, up to
-   ``max_updates_per_step`` steps are taken at the same control step ("for Case 2, we can perform
-   multiple GD updates until T+1 becomes feasible", §V). If the look-ahead is still infeasible
-   after them and ``starts: N`` is set, the N Sobol points of the parameter box (drawn once,
-   :mod:`rfggd_cli.adapt.starts`) are rolled out over the look-ahead from the current state in
-   one batched rollout, and the best of them replaces θ if it is better (global, then local:
-   the next control step refines it). ``paper``/``unconstrained``: one unverified baseline
-   update;
+   infeasibility at the failing look-ahead step) otherwise. ``verified``: one trust-region
+   step (:mod:`rfggd_cli.adapt.trust_region`) whose radii Δ, Δ·shrink, … (at most
+   ``MAX_TRIES``, not below ``trust_radius_min``) are evaluated as one batched rollout; the
+   first acceptable candidate wins, a rejection of all keeps θ and shrinks Δ (floored at
+   ``trust_radius_min``), an acceptance grows it. While the look-ahead is still infeasible
+   after an accepted step, up to ``max_updates_per_step`` steps are taken at the same control
+   step ("for Case 2, we can perform multiple GD updates until T+1 becomes feasible", §V). If
+   the look-ahead is still infeasible after them and ``starts: N`` is set, the N Sobol points
+   of the parameter box (drawn once, :mod:`rfggd_cli.adapt.starts`) are rolled out over the
+   look-ahead from the current state in one batched rollout, and the best of them replaces θ
+   if it is better (global, then local: the next control step refines it).
+   ``paper``/``unconstrained``: one unverified baseline update;
 3. apply u_k = π_QP(t_k, x_k; θ_{k+1}) and step the true system.
 
 H = 0 means constant parameters (no adaptation). The trust radius persists across control steps.
@@ -36,11 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from rfggd_cli.adapt.assess import Assessment, assess_rollout, better
-from rfggd_cli.adapt.rfggd import RFGGD, AdaptSettings
+from rfggd_cli.adapt.rfggd import RFGGD
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import rank_key, sobol_starts
-from rfggd_cli.progress import progress_bar
+from rfggd_cli.adapt.trust_region import next_radius
+from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.progress import SILENT, Progress
 from rfggd_cli.rollout import Rollout, rollout, shift_lookahead
-from rfggd_cli.scenarios.base import Scenario
 
 MAX_TRIES = 3  # radii evaluated per verified step (one batched rollout)
 
@@ -90,7 +92,7 @@ def run_online(
     settings: AdaptSettings,
     *,
     theta0: np.ndarray | None = None,
-    progress: bool = False,
+    progress: Progress = SILENT,
 ) -> OnlineResult:
     """Simulate ``steps`` control steps with an H = ``horizon`` look-ahead adaptation."""
     theta = np.array(scenario.theta0 if theta0 is None else theta0, dtype=float)
@@ -112,7 +114,7 @@ def run_online(
     x = np.asarray(scenario.x0, dtype=float)
     ahead: Rollout | None = None  # this step's look-ahead of θ, shifted from the last one
     reused = 0
-    with progress_bar(progress, f"online RFGGD (H = {horizon})", total=steps) as bar:
+    with progress.task(f"online RFGGD (H = {horizon})", total=steps) as bar:
         for k in range(steps):
             used = None
             if opt is not None:
@@ -154,7 +156,7 @@ def adapt_once(
     if ahead is not None and np.array_equal(ahead.theta[0], theta):
         cur = assess_rollout(opt.scenario, ahead, opt.steps)[0]
     else:
-        cur = opt.evaluate(theta, x0=x, k0=k)[0]
+        cur = opt.problem.evaluate(theta, x0=x, k0=k)[0]
     seen = (cur.T, cur.limiting)
     if cur.case == 1 and opt.scenario.reward is None:
         return theta, radius, 0, 0, seen, cur
@@ -166,16 +168,13 @@ def adapt_once(
     accepted = rejected = 0
     for _ in range(s.max_updates_per_step):
         bt = opt.step(cur, radius, max_tries=MAX_TRIES, batch=MAX_TRIES, x0=x, k0=k)
+        radius = next_radius(bt, radius, s)  # a rejection: the next control step starts shrunk
         if bt.accepted is None:
-            evaluated = [trial for trial in bt.trials if trial.ascent]
-            rejected += len(evaluated)
-            if evaluated:  # the next control step starts from the shrunk radius
-                radius = max(evaluated[-1].radius * s.shrink, s.trust_radius_min)
+            rejected += sum(trial.ascent for trial in bt.trials)
             break
         rejected += len(bt.trials) - 1  # the accepted trial is the last one
         accepted += 1
         theta = bt.accepted.theta
-        radius = min(bt.accepted.radius * s.grow, s.trust_radius_max)
         if bt.accepted.assessment.case == 1:
             cur = bt.accepted.assessment
             break  # the look-ahead is feasible: no more Case-2 updates at this step
@@ -197,7 +196,7 @@ def adapt_once(
 
 def _global_look(opt: RFGGD, cur: Assessment, x: np.ndarray, k: int) -> Assessment | None:
     """The best start point over the current look-ahead, if it beats ``cur`` (module doc)."""
-    cands = opt.evaluate(opt.start_points, x0=x, k0=k)
+    cands = opt.problem.evaluate(opt.start_points, x0=x, k0=k)
     best = min(cands, key=lambda a: rank_key(a.T, a.infeasibility, a.reward))
     return best if better(best, cur, opt.steps) else None
 

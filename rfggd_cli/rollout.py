@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.control.dynamics import ControlAffine
+from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp.batch import solve_arrays
 from rfggd_cli.qp.status import QPStatus
-from rfggd_cli.scenarios.base import Scenario
 
 
 @dataclass

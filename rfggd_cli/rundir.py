@@ -1,24 +1,259 @@
-"""Closing a run, sweep or compare directory: its figures, then ``metrics.json`` last.
+"""Run directories: the names of their artifacts, preparing one, and closing one.
 
-The presence of ``metrics.json`` means the directory is complete (:mod:`rfggd_cli.artifacts`).
+The **artifact-name table** is here and only here: every module that writes or reads an
+artifact of a run, sweep or compare directory names it through these constants.
+
+A directory's life:
+
+- :func:`prepare_output_dir` creates (or reuses, with ``--overwrite`` or ``--resume``) it and
+  puts the (hidden) manifest in it (:mod:`rfggd_cli.artifacts`);
+- ``config.yaml`` (the resolved config) is written first, then CSVs and figures;
+- :func:`finish_directory` draws the figures (by a :class:`FigureDrawer`), then writes
+  ``metrics.json`` **last**: its presence means the run finished;
+- an interrupted run gets an ``INTERRUPTED`` marker (:func:`mark_interrupted`), so
+  :func:`is_complete` is "``metrics.json`` present and no ``INTERRUPTED``".
+
+:func:`metrics_header` is how every ``metrics.json`` begins.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import time
+from collections.abc import Mapping, Sequence
+from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
-from rfggd_cli.artifacts import write_json_atomic
+from rfggd_cli.artifacts import (
+    MANIFEST,
+    TMP_PREFIX,
+    recorded,
+    unrecord,
+    write_json_atomic,
+    write_text_atomic,
+)
+from rfggd_cli.errors import ConfigError
+
+# -- the artifact-name table -------------------------------------------------------------------
+
+CONFIG = "config.yaml"  # the resolved config, written first
+METRICS = "metrics.json"  # written last: the directory is complete
+INTERRUPTED = "INTERRUPTED"  # the marker of an interrupted command
+TRAJECTORY = "trajectory.csv"  # a run's closed loop (rfggd_cli.tables)
+TRAJECTORY_INITIAL = "trajectory_initial.csv"  # the same with θ₀ (adaptation, online companion)
+ITERATIONS = "iterations.csv"  # an offline adaptation's candidates
+HEATMAP = "heatmap.csv"  # a sweep's cells; a run's iterates background
+ROBUST_ITERATIONS = "robust_iterations.csv"  # robust RFGGD's candidates
+ROBUSTNESS = "robustness.csv"  # Monte Carlo samples of every labelled θ
+HORIZONS = "horizons.csv"  # compare --horizons: one row per look-ahead
+COMPARE = "compare.csv"  # compare --methods: one row per method and seed
+BEST_SO_FAR = "best_so_far.csv"  # compare --methods: the best objective over the budget
+COMPARE_TABLE = "compare.md"  # compare --methods: the printed table
+CHUNKS = "chunks"  # a sweep's chunk store (rfggd_cli.chunks)
+ROBUSTNESS_CHUNKS = "robustness_chunks"  # the Monte Carlo chunk store of a run
 
 
-def finish_directory(out_dir: Path, metrics: dict[str, Any], start: float) -> list[Path]:
+def trajectory_at_horizon(horizon: int) -> str:
+    """The trajectory of compare --horizons' look-ahead H: ``trajectory_H<H>.csv``."""
+    return f"trajectory_H{horizon}.csv"
+
+
+# a directory holding any of these holds a run (prepare_output_dir refuses it without a flag)
+RUN_MARKERS = (CONFIG, METRICS, HEATMAP, TRAJECTORY, CHUNKS)
+# what a run writes after its first figures: the figures that read them wait for them
+RUN_LATER_ARTIFACTS = (HEATMAP, ROBUST_ITERATIONS, ROBUSTNESS)
+# what only a run or a compare directory holds (a sweep directory without a plan is none)
+NOT_A_SWEEP = (TRAJECTORY, COMPARE, HORIZONS, METRICS, HEATMAP)
+# Every file rfggd writes into a prepared run directory is recorded in its manifest, so that
+# --overwrite removes exactly rfggd's files (a user's own mydata.csv or notes.png is kept),
+# whatever figures a scenario draws. Directories written before the manifest existed (rfggd
+# 0.1) are recognised by these names; new artifacts never need to be listed here.
+_LEGACY_ARTIFACTS = (
+    "trajectory*.csv",
+    ITERATIONS,
+    COMPARE,
+    "trajectory.png",
+    "heatmap.png",
+    "iterates.png",
+    "tti_vs_iteration.png",
+    "leader_follower.png",
+    "compare_panels.png",
+    "follow.gif",
+    "compare_follow.gif",
+)
+
+
+# -- preparing a directory ---------------------------------------------------------------------
+
+
+def _is_artifact(entry: Path, recorded: set[str]) -> bool:
+    """Files and directories rfggd writes into a run directory (and may remove)."""
+    name = entry.name
+    return (
+        name in RUN_MARKERS
+        or name in recorded
+        or name == INTERRUPTED
+        or name.startswith(TMP_PREFIX)
+        or any(entry.match(pattern) for pattern in _LEGACY_ARTIFACTS)
+    )
+
+
+def _remove_artifacts(path: Path) -> None:
+    """Remove rfggd's artifacts from ``path``; unknown files and directories are kept."""
+    ours = recorded(path)
+    for entry in path.iterdir():
+        if not _is_artifact(entry, ours):
+            continue
+        if entry.is_symlink() or not entry.is_dir():
+            entry.unlink()
+        elif entry.name == CHUNKS or entry.name in ours:  # rfggd's chunk directories
+            shutil.rmtree(entry)
+
+
+def _check_writable(path: Path) -> None:
+    """Raise ConfigError unless a file can be created in ``path``."""
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ConfigError(f"{path}: cannot write here: permission denied")
+    try:
+        fd, probe = tempfile.mkstemp(dir=path, prefix=f"{TMP_PREFIX}probe-")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write here: {exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def prepare_output_dir(path: str | Path, *, overwrite: bool = False, resume: bool = False) -> Path:
+    """Create (or reuse) an output directory and return it.
+
+    An existing directory that holds a run (any of RUN_MARKERS, or INTERRUPTED) or any
+    non-hidden file is refused unless ``overwrite`` (remove rfggd's artifacts: RUN_MARKERS, the
+    files and chunk directories its manifest lists, ``INTERRUPTED``, ``chunks/``; other files
+    are kept) or ``resume`` (keep everything, drop the ``INTERRUPTED`` marker). The prepared
+    directory holds the (hidden) manifest, to which every file rfggd writes there is added.
+    Raises ConfigError if the path is a file, cannot be created or is not writable.
+    """
+    path = Path(path)
+    if overwrite and resume:
+        raise ConfigError("--overwrite and --resume exclude each other: give one of them")
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{path}: exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write here: {exc.strerror or exc}") from None
+    _check_writable(path)
+    entries = [entry for entry in path.iterdir() if not entry.name.startswith(".")]
+    if resume:
+        (path / INTERRUPTED).unlink(missing_ok=True)
+        unrecord(path, INTERRUPTED)  # the resumed directory's manifest lists what it holds
+    elif overwrite:
+        _remove_artifacts(path)
+        (path / MANIFEST).write_text("", encoding="utf-8")
+    elif any(entry.name in (*RUN_MARKERS, INTERRUPTED) for entry in entries):
+        raise ConfigError(
+            f"{path}: already holds a run; pass --overwrite to replace it or "
+            "--resume to continue it"
+        )
+    elif entries:
+        raise ConfigError(
+            f"{path}: is not empty; pass --overwrite to write the run into it "
+            "(files rfggd did not write are kept)"
+        )
+    (path / MANIFEST).touch()
+    return path
+
+
+def mark_interrupted(path: str | Path, reason: str = "interrupted") -> None:
+    """Write the ``INTERRUPTED`` marker (reason and UTC time) into a run directory."""
+    stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    write_text_atomic(Path(path) / INTERRUPTED, f"{reason}\n{stamp}\n")
+
+
+def is_complete(path: str | Path) -> bool:
+    """True if the run directory has ``metrics.json`` and no ``INTERRUPTED`` marker."""
+    path = Path(path)
+    return (path / METRICS).is_file() and not (path / INTERRUPTED).exists()
+
+
+def default_output_dir(
+    config_path: str | Path,
+    command: str,
+    root: str | Path = "runs",
+    *,
+    now: datetime | None = None,
+) -> Path:
+    """``<root>/<config stem>-<command>-<YYYYmmdd-HHMMSS>``, with ``-2``, ``-3``... appended
+    if that already exists. The directory is not created."""
+    stamp = (now or datetime.now()).strftime("%Y%m%d-%H%M%S")
+    base = Path(root) / f"{Path(config_path).stem}-{command}-{stamp}"
+    candidate, number = base, 1
+    while candidate.exists():
+        number += 1
+        candidate = base.with_name(f"{base.name}-{number}")
+    return candidate
+
+
+# -- closing a directory ---------------------------------------------------------------------
+
+
+class FigureDrawer(Protocol):
+    """Who draws a directory's figures (:mod:`rfggd_cli.figure_process`: in this process, or by
+    the command's figure process). ``early``: the figures that read none of ``pending`` (the
+    artifacts still to come) may be drawn now; ``final``: every figure, returning the paths."""
+
+    def early(self, run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None: ...
+
+    def final(self, run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]: ...
+
+
+def finish_directory(
+    out_dir: Path, metrics: dict[str, Any], start: float, figures: FigureDrawer
+) -> list[Path]:
     """Close a run/sweep/compare directory: ``wall_seconds`` (computation and CSVs, up to now,
-    from the ``time.perf_counter()`` value ``start``), the figures (by the command's figure
-    process, if it has one: :mod:`rfggd_cli.figure_process`), then ``metrics.json``."""
-    from rfggd_cli.figure_process import draw_figures
-
+    from the ``time.perf_counter()`` value ``start``), the figures, then ``metrics.json``."""
     metrics["wall_seconds"] = time.perf_counter() - start
-    figures = draw_figures(out_dir, metrics)
-    write_json_atomic(out_dir / "metrics.json", metrics)
-    return [*figures, out_dir / "metrics.json"]
+    drawn = figures.final(out_dir, metrics)
+    write_json_atomic(out_dir / METRICS, metrics)
+    return [*drawn, out_dir / METRICS]
+
+
+def metrics_header(scenario: str, dt: float, steps: int, *, kind: str | None = None) -> dict:
+    """How every metrics.json begins: the scenario, the kind of directory (``sweep``,
+    ``compare``; none for a run), ``status: complete``, the Euler step and the horizon."""
+    head: dict[str, Any] = {"scenario": scenario}
+    if kind is not None:
+        head["kind"] = kind
+    return head | {"status": "complete", "dt": dt, "max_steps": steps}
+
+
+__all__ = [
+    "BEST_SO_FAR",
+    "CHUNKS",
+    "COMPARE",
+    "COMPARE_TABLE",
+    "CONFIG",
+    "HEATMAP",
+    "HORIZONS",
+    "INTERRUPTED",
+    "ITERATIONS",
+    "METRICS",
+    "NOT_A_SWEEP",
+    "ROBUSTNESS",
+    "ROBUSTNESS_CHUNKS",
+    "ROBUST_ITERATIONS",
+    "RUN_LATER_ARTIFACTS",
+    "RUN_MARKERS",
+    "TRAJECTORY",
+    "TRAJECTORY_INITIAL",
+    "FigureDrawer",
+    "default_output_dir",
+    "finish_directory",
+    "is_complete",
+    "mark_interrupted",
+    "metrics_header",
+    "prepare_output_dir",
+    "trajectory_at_horizon",
+]

@@ -9,8 +9,11 @@ step) and, for online runs, ``lookahead_steps`` and ``lookahead_limiting`` (each
 look-ahead). The failing step, if any, is the last row (inputs NaN), so a fault is recorded with
 its reason, never as zeros.
 ``iterations.csv``: iteration, candidate, parameter columns, time_to_infeasibility, case,
-accepted, trust_radius, objective, reward_sum, infeasibility, start (the global start a candidate
-belongs to; 0 is θ₀), limiting (the rows that limited its failing step, ``;``-separated).
+accepted, trust_radius, objective (the ascent ⟨c, d⟩ the LP predicted for an RFGGD trust-region
+step; for every other candidate, a start point or a black-box method's, its score in the
+acceptance order, :func:`rfggd_cli.adapt.assess.objective`), reward_sum, infeasibility, start
+(the global start a candidate belongs to; 0 is θ₀), limiting (the rows that limited its failing
+step, ``;``-separated).
 """
 
 from __future__ import annotations
@@ -20,10 +23,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from rfggd_cli.adapt.assess import limiting_at_failure
-from rfggd_cli.adapt.rfggd import Candidate
+from rfggd_cli.adapt.method import Candidate
+from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.rollout import Rollout
-from rfggd_cli.scenarios.base import Scenario
 
 Table = tuple[list[str], list[list]]
 
@@ -114,7 +117,7 @@ def iterations_table(scenario: Scenario, history: Sequence[Candidate]) -> Table:
             c.case,
             c.accepted,
             c.trust_radius,
-            c.objective,
+            c.score if c.predicted_ascent is None else c.predicted_ascent,
             c.reward_sum,
             c.infeasibility,
             c.start,

@@ -22,8 +22,7 @@ from rfggd_cli.control.certificates import (
     SmoothMinReward,
 )
 from rfggd_cli.control.dynamics import SingleIntegrator
-from rfggd_cli.scenarios import Scenario, ScenarioSpec, make_scenario
-from rfggd_cli.scenarios.base import rate_bounds
+from rfggd_cli.scenarios import Scenario, ScenarioSpec, make_scenario, rate_bounds
 from rfggd_cli.scenarios.car import car_scenario
 
 PARAMS = {"alpha1": 1.0, "alpha2": 1.5, "k": 2.0}

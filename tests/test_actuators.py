@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from rfggd_cli.adapt.rfggd import RFGGD, AdaptSettings
+from rfggd_cli.adapt.rfggd import RFGGD
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.cli import app
 from rfggd_cli.config import load_config, parse_config
 from rfggd_cli.experiment import run_experiment

@@ -12,13 +12,8 @@ import pytest
 
 from rfggd_cli.artifacts import (
     MANIFEST,
-    RUN_MARKERS,
-    default_output_dir,
     format_cell,
     format_float,
-    is_complete,
-    mark_interrupted,
-    prepare_output_dir,
     read_csv,
     write_bytes_atomic,
     write_csv_atomic,
@@ -26,6 +21,13 @@ from rfggd_cli.artifacts import (
     write_text_atomic,
 )
 from rfggd_cli.errors import ConfigError
+from rfggd_cli.rundir import (
+    RUN_MARKERS,
+    default_output_dir,
+    is_complete,
+    mark_interrupted,
+    prepare_output_dir,
+)
 
 
 def leftovers(directory: Path) -> list[str]:

@@ -23,12 +23,13 @@ from hypothesis import strategies as st
 from pydantic import BaseModel, ConfigDict
 from typer.testing import CliRunner
 
-from rfggd_cli.artifacts import is_complete, read_csv
+from rfggd_cli.artifacts import read_csv
 from rfggd_cli.cli import app, parse_horizons
 from rfggd_cli.config import ExperimentConfig
+from rfggd_cli.config.registry import register_scenario, unregister_scenario
 from rfggd_cli.errors import ConfigError, SolverError
+from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios import ScenarioSpec
-from rfggd_cli.scenarios.registry import register_scenario, unregister_scenario
 from tests.paths import checkout_env
 
 runner = CliRunner()

@@ -18,8 +18,8 @@ from rfggd_cli.config import (
     load_config,
     parse_config,
 )
+from rfggd_cli.config.registry import find_scenario
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.scenarios.registry import find_scenario
 
 CAR_YAML = """\
 scenario: car            # registry name; `rfggd scenarios` lists them

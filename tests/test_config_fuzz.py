@@ -28,9 +28,9 @@ from typer.testing import CliRunner
 from rfggd_cli.cli import app
 from rfggd_cli.config import parse_config
 from rfggd_cli.config.loading import load_yaml
+from rfggd_cli.config.registry import register_scenario, unregister_scenario
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.scenarios import ScenarioSpec
-from rfggd_cli.scenarios.registry import register_scenario, unregister_scenario
 from tests.paths import CONFIGS
 
 SHIPPED = {p.stem: load_yaml(p.read_text(encoding="utf-8")) for p in sorted(CONFIGS.glob("*.yaml"))}

@@ -99,7 +99,7 @@ from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
 from rfggd_cli.control.certificates import AffineBarrier
 from rfggd_cli.control.dynamics import SingleIntegrator
 from rfggd_cli.scenarios import Scenario, ScenarioSpec
-from rfggd_cli.scenarios.base import rate_bounds
+from rfggd_cli.scenarios import rate_bounds
 
 
 class Block(ConfigModel):

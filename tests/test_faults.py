@@ -19,12 +19,13 @@ import numpy as np
 import pytest
 import yaml
 
-from rfggd_cli.artifacts import is_complete
 from rfggd_cli.config import parse_config
+from rfggd_cli.grid import summary
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.rollout import rollout
+from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios.car import car_scenario
-from rfggd_cli.sweep import _summary, run_sweep
+from rfggd_cli.sweep import run_sweep
 from tests.paths import ROOT, checkout_env
 
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
@@ -168,10 +169,10 @@ def test_nan_state_is_a_recorded_failure_not_a_zero():
     sc = car_scenario()
     roll = rollout(sc, np.array([[3.0, 1.0], [3.0, 1.0]]), 20, x0=np.array([[0.5], [np.nan]]))
     assert roll.time_to_infeasibility.tolist() == [20, 0]
-    tti, feasible, status = _summary(roll, 1, False)
+    tti, feasible, status = summary(roll, 1, False)
     assert (tti, feasible, status) == (0, False, "failed")
     assert QPStatus.label_of(3) == "failed"
-    assert _summary(roll, 0, False) == (20, True, "ok")
+    assert summary(roll, 0, False) == (20, True, "ok")
 
 
 def test_same_config_gives_identical_artifacts(tmp_path):

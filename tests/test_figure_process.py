@@ -55,7 +55,13 @@ def in_child(script: str, run_dir: Path, metrics: dict) -> dict:
         import json, os, signal, sys
         from pathlib import Path
         from rfggd_cli.errors import ConfigError
-        from rfggd_cli.figure_process import draw_figures, draw_figures_early, drawing_in_child
+        from rfggd_cli.figure_process import IN_PROCESS, drawing_in_child
+        from rfggd_cli.figure_records import record_figures
+        record_figures()
+        def draw_figures_early(process, run_dir, metrics, pending):
+            (process or IN_PROCESS).early(run_dir, metrics, pending)
+        def draw_figures(process, run_dir, metrics):
+            return (process or IN_PROCESS).final(run_dir, metrics)
         run_dir, metrics = Path(sys.argv[1]), json.loads(sys.argv[2])
         out = {}
         def reaped(pid):  # the child is gone and waited for: no process of that pid is left
@@ -79,8 +85,8 @@ with drawing_in_child() as process:
     out["forked"] = process is not None
     pid = process.pid if process is not None else 0
     out["matplotlib_before"] = "matplotlib" in sys.modules
-    draw_figures_early(run_dir, metrics, pending=["heatmap.csv"])
-    paths = draw_figures(run_dir, metrics)
+    draw_figures_early(process, run_dir, metrics, pending=["heatmap.csv"])
+    paths = draw_figures(process, run_dir, metrics)
 out["paths"] = [str(p) for p in paths]
 out["matplotlib_after"] = "matplotlib" in sys.modules
 from rfggd_cli.plots import drawn
@@ -112,7 +118,7 @@ def test_a_child_killed_before_it_is_asked_leaves_the_figures_to_this_process(ca
         """
         with drawing_in_child() as process:
             os.kill(process.pid, signal.SIGKILL)
-            paths = draw_figures(run_dir, metrics)
+            paths = draw_figures(process, run_dir, metrics)
         out["paths"] = [str(p) for p in paths]
         out["matplotlib"] = "matplotlib" in sys.modules
         """,
@@ -135,8 +141,8 @@ def test_a_failing_child_gives_the_in_process_error(car_run, tmp_path):
         try:
             with drawing_in_child() as process:
                 out["forked"] = process is not None
-                draw_figures_early(run_dir, metrics, pending=["heatmap.csv"])
-                draw_figures(run_dir, metrics)
+                draw_figures_early(process, run_dir, metrics, pending=["heatmap.csv"])
+                draw_figures(process, run_dir, metrics)
         except ConfigError as exc:
             out["error"] = str(exc)
         """,
@@ -154,8 +160,8 @@ def test_the_final_wave_of_another_directory_draws_all_of_its_figures(car_run, t
         f"""
         with drawing_in_child() as process:
             out["forked"] = process is not None
-            draw_figures_early(run_dir, metrics, pending=["heatmap.csv"])
-            paths = draw_figures(Path({str(second)!r}), metrics)
+            draw_figures_early(process, run_dir, metrics, pending=["heatmap.csv"])
+            paths = draw_figures(process, Path({str(second)!r}), metrics)
         out["paths"] = [str(p) for p in paths]
         out["matplotlib"] = "matplotlib" in sys.modules
         """,
@@ -208,7 +214,7 @@ def test_a_process_forked_from_the_command_lets_go_of_the_child(tmp_path):
                         open_fds.append(fd)
                     except OSError:
                         pass
-                state = {"open": open_fds, "active": figure_process._ACTIVE is not None}
+                state = {"open": open_fds, "active": len(figure_process._LIVE) > 0}
                 os.write(report_w, json.dumps(state).encode())
                 time.sleep(60)
                 os._exit(0)
@@ -247,7 +253,7 @@ def test_an_interrupted_wait_for_the_figures_does_not_wait_for_the_drawing(car_r
                 pid = process.pid
                 time.sleep(1.0)  # the child has imported matplotlib: drawing takes ~0.5 s
                 signal.setitimer(signal.ITIMER_REAL, 0.05)  # Ctrl-C while waiting for it
-                draw_figures(run_dir, metrics)
+                draw_figures(process, run_dir, metrics)
         except KeyboardInterrupt:
             out["interrupted"] = True
         out["reaped"] = reaped(pid)

@@ -16,12 +16,11 @@ import numpy as np
 import pytest
 
 from rfggd_cli.config import load_config
-from rfggd_cli.experiment import adapt_settings
+from rfggd_cli.control.scenario import with_margin
 from rfggd_cli.online import run_online
 from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
 from rfggd_cli.scenarios import build_scenario
-from rfggd_cli.scenarios.base import with_margin
 
 LF = Path(__file__).resolve().parents[1] / "configs" / "leader_follower.yaml"
 BOUNDS = "controller.input_bounds={v: [-4, 4], omega: [-3, 5]}"
@@ -89,8 +88,8 @@ def test_rollouts_equal_the_generic_code_to_the_bit(name: str) -> None:
 def test_an_online_run_is_the_same_with_and_without_the_kernel() -> None:
     config = load_config(LF, ["steps=120", "adaptation.horizon=10", BOUNDS])
     scenario = build_scenario(config)
-    fast = run_online(scenario, 120, 10, adapt_settings(config))
-    slow = run_online(generic(scenario), 120, 10, adapt_settings(config))
+    fast = run_online(scenario, 120, 10, config.adapt_settings())
+    slow = run_online(generic(scenario), 120, 10, config.adapt_settings())
     np.testing.assert_array_equal(fast.theta_path, slow.theta_path)
     np.testing.assert_array_equal(fast.roll.x, slow.roll.x)
     assert (fast.accepted, fast.rejected) == (slow.accepted, slow.rejected)

@@ -19,11 +19,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from rfggd_cli.artifacts import is_complete
 from rfggd_cli.cli import app
 from rfggd_cli.config import dump_config_yaml, load_config
-from rfggd_cli.experiment import adapt_settings
 from rfggd_cli.online import run_online
+from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios import build_scenario
 from tests import figures as fig
 
@@ -95,7 +94,7 @@ def test_trajectory_is_the_online_adaptation(lf_dir: dict) -> None:
     """The CSV is the library's online run of the same config, to the bit."""
     config = load_config(LF, OVERRIDES)
     scenario = build_scenario(config)
-    online = run_online(scenario, STEPS, H, adapt_settings(config))
+    online = run_online(scenario, STEPS, H, config.adapt_settings())
     tab = fig.table(lf_dir["dir"] / "trajectory.csv")
     T = int(online.roll.time_to_infeasibility[0])
     rows = min(T + 1, STEPS)

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from rfggd_cli.progress import progress_bar
+from rfggd_cli.progress import SILENT, Bars
 from tests.test_imports import loaded_after
 
 
@@ -20,7 +20,7 @@ class Terminal(io.StringIO):
 def test_a_bar_on_a_terminal_shows_the_count_and_goes_away(monkeypatch: pytest.MonkeyPatch):
     terminal = Terminal()
     monkeypatch.setattr(sys, "stderr", terminal)
-    with progress_bar(True, "rfggd (offline)", total=4, delay=0.0) as bar:
+    with Bars(delay=0.0).task("rfggd (offline)", total=4) as bar:
         bar.advance(3)
         assert bar._progress is not None  # shown: the delay has passed
         task = bar._progress.tasks[0]
@@ -30,24 +30,26 @@ def test_a_bar_on_a_terminal_shows_the_count_and_goes_away(monkeypatch: pytest.M
 
 
 def test_quiet_or_not_a_terminal_counts_without_a_bar(monkeypatch: pytest.MonkeyPatch):
-    with progress_bar(False, "x", delay=0.0) as quiet:
+    with SILENT.task("x") as quiet:
         quiet.advance(2)
     monkeypatch.setattr(sys, "stderr", io.StringIO())  # not a TTY
-    with progress_bar(True, "x", delay=0.0) as piped:
+    with Bars(delay=0.0).task("x") as piped:
         piped.advance(5)
-    assert (quiet.done, quiet._progress, piped.done, piped._progress) == (2, None, 5, None)
+    assert (quiet.done, getattr(quiet, "_progress", None)) == (2, None)
+    assert (piped.done, piped._progress) == (5, None)
 
 
 def test_a_bar_before_its_delay_is_not_shown(monkeypatch: pytest.MonkeyPatch):
     monkeypatch.setattr(sys, "stderr", Terminal())
-    with progress_bar(True, "x", delay=3600.0) as bar:
+    with Bars(delay=3600.0).task("x") as bar:
         bar.advance()
     assert bar._progress is None
 
 
 def test_work_without_a_bar_does_not_import_rich():
     loaded = loaded_after(
-        "from rfggd_cli.progress import progress_bar\n"
-        "with progress_bar(False, 'x') as bar:\n    bar.advance()"
+        "from rfggd_cli.progress import SILENT, Bars\n"
+        "with SILENT.task('x') as bar:\n    bar.advance()\n"
+        "with Bars().task('y') as bar:\n    bar.advance()"
     )
     assert "rich" not in loaded

@@ -21,13 +21,12 @@ from typer.testing import CliRunner
 
 import rfggd_cli.adapt.rfggd as rfggd_module
 import rfggd_cli.online as online_module
-from rfggd_cli.artifacts import is_complete
 from rfggd_cli.cli import app
 from rfggd_cli.compare import run_compare
 from rfggd_cli.config import load_config
-from rfggd_cli.experiment import adapt_settings
 from rfggd_cli.online import run_online
 from rfggd_cli.plots import drawn
+from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios import build_scenario
 from tests import figures as fig
 from tests.paths import ROOT
@@ -110,14 +109,14 @@ def test_h1_lookahead_reward_has_no_gradient() -> None:
     """Why H = 1 is H = 0: no update is ever proposed, though every step is differentiated."""
     config = load_config(LF, ["steps=60"])
     scenario = build_scenario(config)
-    run = run_online(scenario, 60, 1, adapt_settings(config))
+    run = run_online(scenario, 60, 1, config.adapt_settings())
     assert (run.accepted, run.rejected) == (0, 0)
     assert run.sensitivity_passes == 60  # each step's look-ahead was differentiated ...
     np.testing.assert_array_equal(run.theta_path, np.tile(scenario.theta0, (60, 1)))
-    opt = rfggd_module.RFGGD(scenario, 1, adapt_settings(config))
+    opt = rfggd_module.RFGGD(scenario, 1, config.adapt_settings())
     for k in (0, 30, 59):  # ... and its reward gradient is zero
         x = run.roll.x[k, 0]
-        cur = opt.differentiate(opt.evaluate(scenario.theta0, x0=x, k0=k)[0])
+        cur = opt.differentiate(opt.problem.evaluate(scenario.theta0, x0=x, k0=k)[0])
         assert cur.case == 1
         np.testing.assert_array_equal(cur.direction, np.zeros_like(cur.direction))
 
@@ -151,7 +150,7 @@ def test_online_trust_radius_never_drops_below_its_minimum(monkeypatch) -> None:
         "controller.input_bounds={v: [-4, 4], omega: [-4, 4]}",
     ]  # fmt: skip
     config = load_config(LF, overrides)
-    s = adapt_settings(config)
+    s = config.adapt_settings()
     calls: list[dict[str, Any]] = []
     original_once, original_backtrack = online_module.adapt_once, rfggd_module.backtrack
 

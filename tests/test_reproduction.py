@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 
 import bench.reproduce
-from rfggd_cli.adapt.rfggd import STOP_ITERATIONS, STOP_NO_ASCENT
+from rfggd_cli.adapt.trust_region import STOP_ITERATIONS, STOP_NO_ASCENT
 from tests.car_recursion import car_time_to_infeasibility
 from tests.paths import ROOT
 

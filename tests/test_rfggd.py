@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rfggd_cli.adapt import RFGGD, AdaptSettings
-from rfggd_cli.adapt.assess import assess, better, evaluate
+from rfggd_cli.adapt.assess import assess_and_differentiate, assess_theta, better
 from rfggd_cli.adapt.lp import linearised_rows
 from rfggd_cli.scenarios.car import car_scenario
 from tests.car_recursion import car_time_to_infeasibility
@@ -51,7 +51,7 @@ def test_car_reaches_the_physical_limit_in_4_and_5_iterations(x0, theta, expecte
 def test_case2_direction_ascends_limiting_c1_within_linearised_feasible_set():
     sc = car_scenario()
     theta = np.array([3.0, 1.0])
-    a = assess(sc, theta, 150)
+    a = assess_and_differentiate(sc, theta, 150)
     assert a.case == 2 and a.T == 91
     assert a.slacks is not None and (a.slacks > 0).any()
     opt = RFGGD(sc, 150, AdaptSettings())
@@ -69,7 +69,7 @@ def test_case2_from_infeasible_first_step():
     """T = 0: no feasible prefix, the LP has only the trust region and the bounds."""
     sc = car_scenario()
     theta = np.array([0.1, 0.1])
-    a = assess(sc, theta, 150)
+    a = assess_and_differentiate(sc, theta, 150)
     assert a.T == 0 and a.case == 2
     assert a.jac.d_margins.shape[0] == 0
     res = RFGGD(sc, 150, AdaptSettings(iterations=3)).run(theta)
@@ -123,8 +123,8 @@ def test_baselines_run_all_iterations_without_verification(variant, after_5_10_2
 
 def test_a_numerical_fault_is_never_scored_as_an_improvement():
     sc = car_scenario()
-    fault = evaluate(sc, np.array([3.0, 1.0]), 150, x0=np.array([np.nan]))
+    fault = assess_theta(sc, np.array([3.0, 1.0]), 150, x0=np.array([np.nan]))
     assert fault.T == 0 and fault.infeasibility == float("inf")
-    infeasible_at_0 = evaluate(sc, np.array([0.1, 0.1]), 150)
+    infeasible_at_0 = assess_theta(sc, np.array([0.1, 0.1]), 150)
     assert infeasible_at_0.T == 0 and 0 < infeasible_at_0.infeasibility < float("inf")
     assert not better(fault, infeasible_at_0, 150)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from rfggd_cli import samples as samples_module
 from rfggd_cli.adapt.assess import assess_rollout
 from rfggd_cli.adapt.robust import (
     INFEASIBLE,
@@ -28,20 +29,37 @@ from rfggd_cli.adapt.robust import (
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.cli import app
 from rfggd_cli.config import config_to_dict, load_config, parse_config
-from rfggd_cli.experiment import adapt_settings
+from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.robustness import failure_cdfs
 from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import build_scenario
-from rfggd_cli.uncertainty import (
-    auto_workers,
-    draw,
-    rollout_samples,
-    run_robustness,
-    truth_of,
-)
+from rfggd_cli.uncertainty import auto_workers, run_robustness
 from tests.paths import CONFIGS
 
 runner = CliRunner()
+
+
+# the closed-loop functions of rfggd_cli.samples, given what a config says
+def draw(config, scenario, indices, *, seed):
+    model = config.uncertainty.sample_model()
+    return samples_module.draw(model, scenario, indices, steps=config.steps, seed=seed)
+
+
+def rollout_samples(config, scenario, theta, samples, *, record=False):
+    backend = config.controller.backend
+    return samples_module.rollout_samples(
+        scenario, theta, samples, steps=config.steps, backend=backend, record=record
+    )
+
+
+def truth_of(config, scenario, samples):
+    return samples_module.truth_of(scenario, samples)
+
+
+def robust_rfggd(config, scenario):
+    u, a = config.uncertainty, config.adaptation
+    return RobustRFGGD(scenario, config.steps, model=u.sample_model(), seed=u.seed,
+                       robust=a.robust.settings(), settings=config.adapt_settings())  # fmt: skip
 
 
 def acc(steps=200, **uncertainty):
@@ -215,9 +233,12 @@ def test_an_interrupted_evaluation_resumes_from_its_chunks(tmp_path):
     assert (again.computed_chunks, again.resumed_chunks) == (1, 3)
     assert (tmp_path / "robustness.csv").read_bytes() == before
     assert again.rows == first.rows
-    other = {"initial": np.array([4.0, 5.0])}  # a different plan recomputes everything
-    fresh = run_robustness(config, other, out_dir=tmp_path, resume=True)
-    assert fresh.resumed_chunks == 0
+    other = {"initial": np.array([4.0, 5.0])}  # a different plan is not resumed: refused
+    with pytest.raises(ConfigError, match="a Monte Carlo evaluation of a different config"):
+        run_robustness(config, other, out_dir=tmp_path, resume=True)
+    assert (tmp_path / "robustness.csv").read_bytes() == before  # nothing of it lost
+    fresh = run_robustness(config, other, out_dir=tmp_path)  # not resumed: computed afresh
+    assert fresh.resumed_chunks == 0 and fresh.computed_chunks == 4
 
 
 def test_overwrite_then_an_interrupted_run_resumes_with_its_own_samples(tmp_path, monkeypatch):
@@ -226,7 +247,7 @@ def test_overwrite_then_an_interrupted_run_resumes_with_its_own_samples(tmp_path
     of an uninterrupted B run (A's chunk files must not be taken for B's)."""
     import yaml
 
-    import rfggd_cli.chunks as chunks_module
+    from rfggd_cli.chunks import ChunkStore
 
     paths = {}
     for name, seed in (("a", 5), ("b", 6)):
@@ -241,18 +262,18 @@ def test_overwrite_then_an_interrupted_run_resumes_with_its_own_samples(tmp_path
 
     assert rfggd(str(paths["a"]), "--out", str(run_dir)) == 0
     assert len(list((run_dir / "robustness_chunks").glob("chunk-*.csv"))) == 4
-    save, saved = chunks_module.save_chunk, []
+    save, saved = ChunkStore.save, []
 
-    def interrupted_after_one(directory, i, header, rows):
-        if directory is not None and Path(directory).name == "robustness_chunks" and saved:
+    def interrupted_after_one(store, i, rows):
+        if store.directory is not None and store.directory.name == "robustness_chunks" and saved:
             raise KeyboardInterrupt
-        save(directory, i, header, rows)
+        save(store, i, rows)
         saved.append(i)
 
-    monkeypatch.setattr(chunks_module, "save_chunk", interrupted_after_one)
+    monkeypatch.setattr(ChunkStore, "save", interrupted_after_one)
     assert rfggd(str(paths["b"]), "--out", str(run_dir), "--overwrite") == 130
     assert saved == [0] and (run_dir / "INTERRUPTED").is_file()
-    monkeypatch.setattr(chunks_module, "save_chunk", save)
+    monkeypatch.setattr(ChunkStore, "save", save)
     assert rfggd(str(paths["b"]), "--out", str(run_dir), "--resume") == 0
     assert rfggd(str(paths["b"]), "--out", str(clean)) == 0
     resumed = json.loads((run_dir / "metrics.json").read_text())["robustness_chunks"]
@@ -495,7 +516,7 @@ def test_robust_rfggd_on_the_acc_is_never_worse_than_its_start(tmp_path):
                           "robust": {"samples": 4, "verify": 8, "iterations": 4}}  # fmt: skip
     config = parse_config(data)
     scenario = build_scenario(config)
-    robust = RobustRFGGD(config, scenario, adapt_settings(config))
+    robust = robust_rfggd(config, scenario)
     start = robust.assess(scenario.theta0, robust.sample_set(99, 16))
     result = robust.run(scenario.theta0)
     end = robust.assess(result.theta, robust.sample_set(99, 16))
@@ -545,7 +566,7 @@ def test_batched_assessment_of_many_thetas_equals_one_at_a_time():
     data["adaptation"] = {"method": "rfggd", "robust": {"samples": 5}}
     config = parse_config(data)
     scenario = build_scenario(config)
-    robust = RobustRFGGD(config, scenario, adapt_settings(config))
+    robust = robust_rfggd(config, scenario)
     samples = robust.sample_set(3, 5)
     thetas = np.array([[5.0, 5.0], [0.3, 1.0], [2.0, 0.1]])
     many = robust.assess_many(thetas, samples)

@@ -3,6 +3,8 @@ between its modules, the import cycles, and the imports that climb the layer tab
 
     python tools/import_graph.py            # summary: modules, edges, lazy imports, cycles, climbs
     python tools/import_graph.py --edges    # also every edge, ``importer -> imported (line, kind)``
+    python tools/import_graph.py --root ../other-checkout --contract tools/layers-13e0b2e.toml
+                                            # another checkout, against another layer table
 
 The layer table is read from the import-linter ``layers`` contract in ``pyproject.toml`` (the
 first one whose ``containers`` is ``rfggd_cli``), so the script and CI check the same layering.
@@ -23,7 +25,7 @@ from pathlib import Path
 
 import tomllib
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[1]  # the checkout analysed (--root)
 PACKAGE = "rfggd_cli"
 TREES = (PACKAGE, "bench")  # the package and the benchmarks that import it
 
@@ -179,10 +181,10 @@ def cycles(known: dict[str, Path], edges: list[Edge], packages: bool = True) -> 
     return strongly_connected(sorted(known), adj)
 
 
-def layer_contract() -> tuple[list[list[str]], set[tuple[str, str]]]:
+def layer_contract(path: Path | None = None) -> tuple[list[list[str]], set[tuple[str, str]]]:
     """The layers (top first, each a list of sibling modules) and the declared seams of the
-    ``layers`` contract in pyproject.toml."""
-    data = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    ``layers`` contract in ``path`` (default: the checkout's pyproject.toml)."""
+    data = tomllib.loads((path or ROOT / "pyproject.toml").read_text())
     contracts = data.get("tool", {}).get("importlinter", {}).get("contracts", [])
     for contract in contracts:
         if contract.get("type") == "layers" and PACKAGE in contract.get("containers", [PACKAGE]):
@@ -209,11 +211,14 @@ def layer_of(module: str, layers: list[list[str]]) -> int | None:
 
 
 def climbs(edges: list[Edge], layers: list[list[str]], seams: set[tuple[str, str]]):
-    """Imports from a lower layer to a higher one, split into declared seams and the rest."""
+    """Imports from a lower layer to a higher one (one per importing and imported module),
+    split into declared seams and the rest."""
     declared, undeclared = [], []
+    seen: set[tuple[str, str]] = set()
     for e in edges:
-        if e.typing:
+        if e.typing or (e.importer, e.imported) in seen:
             continue
+        seen.add((e.importer, e.imported))
         a, b = layer_of(e.importer, layers), layer_of(e.imported, layers)
         if a is None or b is None or b >= a:
             continue
@@ -234,13 +239,19 @@ def _matches(module: str, pattern: str) -> bool:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--edges", action="store_true", help="print every edge")
+    parser.add_argument("--root", type=Path, help="the checkout to analyse (default: this one)")
+    parser.add_argument("--contract", type=Path, help="a TOML file with the layers contract")
     args = parser.parse_args(argv)
+    global ROOT
+    if args.root is not None:
+        ROOT = args.root.resolve()
     known, edges = graph()
     lazy = [e for e in edges if e.lazy and not e.typing]
     print(f"modules: {len(known)}")
     print(
-        f"imports between them: {len(edges)} ({len(lazy)} inside functions, "
-        f"{sum(e.typing for e in edges)} for type checking only)"
+        f"imported names between them: {len(edges)} ({len(lazy)} inside functions, "
+        f"{sum(e.typing for e in edges)} for type checking only), "
+        f"{len({(e.importer, e.imported) for e in edges})} importing/imported module pairs"
     )
     for packages in (False, True):
         found = cycles(known, edges, packages)
@@ -248,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"import cycles ({how}): {len(found)}")
         for comp in found:
             print("  " + " <-> ".join(m.removeprefix(PACKAGE + ".") for m in comp))
-    layers, seams = layer_contract()
+    layers, seams = layer_contract(args.contract)
     if layers:
         declared, undeclared = climbs(edges, layers, seams)
         print(

@@ -55,10 +55,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp.diagnose import diagnose_arrays
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.rollout import Rollout, rollout
-from rfggd_cli.scenarios.base import Scenario
 from rfggd_cli.sensitivity import RolloutJacobians, rollout_jacobians
 
 # relative rounding allowance when comparing reward sums of two rollouts (Case 1 acceptance)
@@ -94,7 +94,7 @@ class Assessment:
         return self.roll.theta[self.b]
 
 
-def evaluate_many(
+def assess_thetas(
     scenario: Scenario,
     thetas: np.ndarray,
     steps: int,
@@ -179,9 +179,9 @@ def limiting_at_failure(scenario: Scenario, roll: Rollout, b: int = 0) -> tuple[
     return tuple(n for n, s in zip(scenario.controller.row_names, slacks, strict=True) if s > 0)
 
 
-def evaluate(scenario: Scenario, theta: np.ndarray, steps: int, **kw: object) -> Assessment:
-    """Roll out one θ and assess it (see :func:`evaluate_many`)."""
-    return evaluate_many(scenario, theta, steps, **kw)[0]  # type: ignore[arg-type]
+def assess_theta(scenario: Scenario, theta: np.ndarray, steps: int, **kw: object) -> Assessment:
+    """Roll out one θ and assess it (see :func:`assess_thetas`)."""
+    return assess_thetas(scenario, theta, steps, **kw)[0]  # type: ignore[arg-type]
 
 
 def differentiate(scenario: Scenario, a: Assessment, *, exact: bool = True) -> Assessment:
@@ -214,11 +214,11 @@ def case2_direction(
     return c
 
 
-def assess(
+def assess_and_differentiate(
     scenario: Scenario, theta: np.ndarray, steps: int, *, exact: bool = True, **kw: object
 ) -> Assessment:
-    """evaluate + differentiate (one rollout and one sensitivity pass)."""
-    return differentiate(scenario, evaluate(scenario, theta, steps, **kw), exact=exact)
+    """:func:`assess_theta` + :func:`differentiate` (one rollout and one sensitivity pass)."""
+    return differentiate(scenario, assess_theta(scenario, theta, steps, **kw), exact=exact)
 
 
 def better(new: Assessment, old: Assessment, steps: int) -> bool:
@@ -250,12 +250,12 @@ def objective(a: Assessment, steps: int, reward_scale: float = 1.0) -> float:
 
 __all__ = [
     "Assessment",
-    "assess",
+    "assess_and_differentiate",
     "assess_rollout",
+    "assess_theta",
+    "assess_thetas",
     "better",
     "differentiate",
-    "evaluate",
-    "evaluate_many",
     "limiting_at_failure",
     "minimum_slacks",
     "objective",

@@ -19,27 +19,32 @@ are cut to what is left, and a method that needs a sensitivity pass asks ``probl
 A candidate whose rollout raises is recorded as a failure (worst score), never a crash.
 
 **A method** is one class in one module under ``rfggd_cli/adapt/`` that subclasses
-:class:`Method` and is registered with :func:`register_method`; the config's
-``adaptation.method`` choices and the CLI's ``--methods`` come from :data:`METHODS`. A method
-records every evaluated candidate in ``history`` (:class:`~rfggd_cli.adapt.rfggd.Candidate`) and
-reports its result through :meth:`Method.best`.
+:class:`Method` (implementing :meth:`Method.propose`) and is registered with
+:func:`~rfggd_cli.adapt.registry.register_method`; the config's ``adaptation.method`` choices
+and the CLI's ``--methods`` come from the table of :mod:`rfggd_cli.adapt.registry`. A method
+records every evaluated candidate in ``history`` (:class:`Candidate`) and reports its result
+through :meth:`Method.best`.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
-from rfggd_cli.adapt.assess import Assessment, differentiate, evaluate_many, objective
-from rfggd_cli.adapt.registry import REGISTERED, method_names
-from rfggd_cli.adapt.registry import factory as registry_factory
+from rfggd_cli.adapt.assess import Assessment, assess_thetas, differentiate, objective
+from rfggd_cli.adapt.registry import make_method as make_method
+from rfggd_cli.adapt.registry import register_method as register_method
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import RATE_FLOOR
-from rfggd_cli.scenarios.base import Scenario
+from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.rollout import rollout
+from rfggd_cli.sensitivity import rollout_jacobians
 
 SENSITIVITY_COST = 1.0  # rollouts a sensitivity pass is worth, unless measured
 
@@ -100,7 +105,7 @@ class Problem:
         before = self.used
         self.rollouts += thetas.shape[0]
         try:
-            out = evaluate_many(self.scenario, thetas, self.steps, backend=self.backend, **at)
+            out = assess_thetas(self.scenario, thetas, self.steps, backend=self.backend, **at)
         except Exception:  # a bug or a solver fault in one candidate: find it, keep the others
             out = [self._one(theta, at) for theta in thetas]
         if not at:  # the k-th candidate of a batch has used the budget up to itself
@@ -110,7 +115,7 @@ class Problem:
 
     def _one(self, theta: np.ndarray, at: dict[str, Any]) -> Assessment:
         try:
-            return evaluate_many(self.scenario, theta, self.steps, backend=self.backend, **at)[0]
+            return assess_thetas(self.scenario, theta, self.steps, backend=self.backend, **at)[0]
         except Exception:
             self.failures += 1
             return failed_assessment(self.scenario, theta, self.steps)
@@ -124,25 +129,50 @@ class Problem:
 
 def failed_assessment(scenario: Scenario, theta: np.ndarray, steps: int) -> Assessment:
     """The assessment of a candidate whose rollout raised: T = 0, infeasibility ∞."""
-    from rfggd_cli.rollout import rollout
-
     roll = rollout(scenario, theta, 0)
     roll.time_to_infeasibility[:] = 0
     return Assessment(roll, 0, 2, math.inf, 0.0, None, failed=True)
 
 
-class Method:
+@dataclass(frozen=True)
+class Candidate:
+    """One evaluated candidate (or a start point: candidate 0 of iteration 0).
+
+    score: the candidate's place in the acceptance order as one number
+    (:func:`~rfggd_cli.adapt.assess.objective`; NaN where no such score is kept, robust RFGGD);
+    predicted_ascent: the increase ⟨c, d⟩ of the LP objective that an RFGGD trust-region step
+    predicted for it (None when it is no such step: a start point, a black-box candidate, an
+    unverified baseline update); start: which global start it belongs to (0: θ₀); limiting:
+    names of the rows that limited its failing step (empty when feasible).
+    """
+
+    iteration: int
+    candidate: int
+    theta: np.ndarray
+    time_to_infeasibility: int
+    case: int
+    accepted: bool
+    trust_radius: float
+    score: float
+    reward_sum: float
+    infeasibility: float  # ½ Σ s_j² at the failing step (0 if feasible)
+    start: int = 0
+    limiting: tuple[str, ...] = ()
+    predicted_ascent: float | None = None
+
+
+class Method(ABC):
     """Base of every adaptation method (module docstring).
 
-    settings: the ``adaptation:`` block as :class:`~rfggd_cli.adapt.rfggd.AdaptSettings`.
+    settings: the ``adaptation:`` block as :class:`~rfggd_cli.adapt.settings.AdaptSettings`.
     """
 
     name: ClassVar[str] = ""
     seeded: bool = False  # whether the seed changes the result (seeded methods run per seed)
 
-    def __init__(self, settings: Any) -> None:
+    def __init__(self, settings: AdaptSettings) -> None:
         self.settings = settings
-        self.history: list[Any] = []
+        self.history: list[Candidate] = []
         self.stop_reason = "budget used up"
         self.round = 0
         self.steps = 0
@@ -153,9 +183,9 @@ class Method:
         self._best = first
         self.record(first, accepted=True)
 
+    @abstractmethod
     def propose(self, problem: Problem) -> np.ndarray | None:
         """The next candidates (K, n_θ), or None when the method has finished."""
-        raise NotImplementedError
 
     def accept(self, problem: Problem, thetas: np.ndarray, assessed: list[Assessment]) -> None:
         """Take the assessments of the proposed candidates (default: keep the best)."""
@@ -172,36 +202,17 @@ class Method:
 
     def record(
         self, a: Assessment, *, accepted: bool, candidate: int = 0, radius: float = math.nan,
-        objective_value: float | None = None, start: int = 0,
+        predicted_ascent: float | None = None, start: int = 0, theta: np.ndarray | None = None,
     ) -> None:  # fmt: skip
-        from rfggd_cli.adapt.rfggd import Candidate
-
-        value = objective(a, self.steps) if objective_value is None else objective_value
+        """Add ``a`` to the history (``theta``: the candidate's θ when it is not ``a.theta``,
+        e.g. a step the LP found no ascent for, which keeps the current assessment)."""
         self.history.append(
             Candidate(
-                self.round, candidate, a.theta.copy(), a.T, a.case, accepted, radius, value,
-                a.reward, a.infeasibility, start, a.limiting,
+                self.round, candidate, (a.theta if theta is None else theta).copy(), a.T, a.case,
+                accepted, radius, objective(a, self.steps), a.reward, a.infeasibility, start,
+                a.limiting, predicted_ascent,
             )
         )  # fmt: skip
-
-
-MethodFactory = Callable[[Any], Method]
-METHODS = REGISTERED  # name -> factory(settings) -> Method
-
-
-def register_method(name: str, factory: MethodFactory | None = None) -> Any:
-    """Register a method under ``name`` (usable as a class decorator)."""
-
-    def add(f: MethodFactory) -> MethodFactory:
-        REGISTERED[name] = f
-        return f
-
-    return add(factory) if factory is not None else add
-
-
-def make_method(name: str, settings: Any) -> Method:
-    """A new instance of the method ``name`` (``none`` is ``constant``)."""
-    return registry_factory(name)(settings)
 
 
 @dataclass
@@ -242,14 +253,11 @@ def run_method(
 def measure_sensitivity_cost(problem: Problem, repeats: int = 3) -> float:
     """The wall time of one sensitivity pass over one rollout of θ₀ (medians of ``repeats``),
     the ratio the budget charges for a pass. Not counted against the budget."""
-    from rfggd_cli.sensitivity import rollout_jacobians
-
     roll_t, sens_t = [], []
     for _ in range(repeats):
         t = time.perf_counter()
-        a = evaluate_many(problem.scenario, problem.theta0, problem.steps, backend=problem.backend)[
-            0
-        ]
+        (a,) = assess_thetas(problem.scenario, problem.theta0, problem.steps,
+                             backend=problem.backend)  # fmt: skip
         roll_t.append(time.perf_counter() - t)
         t = time.perf_counter()
         rollout_jacobians(problem.scenario, a.roll, 0)
@@ -258,13 +266,12 @@ def measure_sensitivity_cost(problem: Problem, repeats: int = 3) -> float:
 
 
 __all__ = [
-    "METHODS",
+    "Candidate",
     "Method",
     "MethodRun",
     "Problem",
     "make_method",
     "measure_sensitivity_cost",
-    "method_names",
     "register_method",
     "run_method",
 ]

@@ -1,35 +1,76 @@
-"""The table of adaptation methods: name → the module that defines and registers it.
+"""The table of adaptation methods: name → the class that implements it → the settings it runs with.
 
-Built in: ``constant``, ``grid``, ``random``, ``cmaes``, ``optuna`` and RFGGD as ``rfggd``
-(verified), ``rfggd_paper``, ``rfggd_unconstrained`` and ``rfggd_starts`` (verified, with the
-configured ``starts`` or ``DEFAULT_STARTS`` global starts; ``starts`` works with any of them).
-The table names modules instead of importing them, so that reading a config or ``rfggd --help``
-imports none of the solvers; a method's module is imported when the method is made. A method of
-your own is one module that subclasses :class:`~rfggd_cli.adapt.method.Method` and calls
-:func:`~rfggd_cli.adapt.method.register_method`; importing it adds it to :func:`method_names`.
-``none`` is accepted everywhere as another name of ``constant``.
+Built in: ``constant``, ``grid``, ``random``, ``cmaes``, ``optuna`` and RFGGD as ``rfggd`` (the
+configured ``adaptation.variant``, ``verified`` unless set), ``rfggd_paper``,
+``rfggd_unconstrained`` (variants fixed) and ``rfggd_starts`` (verified, with the configured
+``starts`` or ``DEFAULT_STARTS`` global starts; ``starts`` works with any of them). Each row of
+:data:`BUILTIN` names the module that defines the class, so that reading a config or
+``rfggd --help`` imports none of the solvers: the module is imported when the method is made,
+and registers its class (:func:`register_method`). A method of your own is one module that
+subclasses :class:`~rfggd_cli.adapt.method.Method` and registers it; importing it adds it to
+:func:`method_names` (with the settings as configured). ``none`` is accepted everywhere as
+another name of ``constant``.
+
+What a row fixes, and where it is used:
+
+* ``variant``: the RFGGD variant the method runs (``ExperimentConfig.adapt_settings``, and
+  :func:`method_settings` when the method is made);
+* ``default_starts``: the global starts it uses when the config sets none;
+* ``compare_without_starts``: ``rfggd compare --methods`` runs it without global starts, so
+  that the table separates what the starts (``rfggd_starts``) and the local method each buy;
+* ``default_budget``: the rollouts an offline run may spend when ``adaptation.budget`` is not
+  set (RFGGD's ``iterations`` end it; a black-box method needs a budget).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
-from typing import Any
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
-BUILTIN = {
-    "constant": "rfggd_cli.adapt.constant",
-    "grid": "rfggd_cli.adapt.grid",
-    "random": "rfggd_cli.adapt.random_search",
-    "cmaes": "rfggd_cli.adapt.cmaes",
-    "optuna": "rfggd_cli.adapt.optuna_tpe",
-    "rfggd": "rfggd_cli.adapt.rfggd",
-    "rfggd_paper": "rfggd_cli.adapt.rfggd",
-    "rfggd_unconstrained": "rfggd_cli.adapt.rfggd",
-    "rfggd_starts": "rfggd_cli.adapt.rfggd",
-}
+from rfggd_cli.adapt.settings import AdaptSettings
+
+if TYPE_CHECKING:
+    from rfggd_cli.adapt.method import Method
+
+DEFAULT_BUDGET = 200  # rollouts of a black-box method when adaptation.budget is not set
+DEFAULT_STARTS = 64  # global starts of rfggd_starts when the config sets none
+MethodFactory = Callable[[AdaptSettings], "Method"]
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """One row of the table (module docstring)."""
+
+    module: str | None = None  # the built-in module that defines and registers the class
+    rfggd: bool = False  # RFGGD (one of its variants): online adaptation is RFGGD's
+    variant: str | None = None
+    default_starts: int = 0
+    compare_without_starts: bool = False
+    default_budget: float = DEFAULT_BUDGET
+
+
+_RFGGD = "rfggd_cli.adapt.rfggd"
+BUILTIN: dict[str, MethodEntry] = {
+    "constant": MethodEntry("rfggd_cli.adapt.constant"),
+    "grid": MethodEntry("rfggd_cli.adapt.grid"),
+    "random": MethodEntry("rfggd_cli.adapt.random_search"),
+    "cmaes": MethodEntry("rfggd_cli.adapt.cmaes"),
+    "optuna": MethodEntry("rfggd_cli.adapt.optuna_tpe"),
+    "rfggd": MethodEntry(_RFGGD, rfggd=True, compare_without_starts=True, default_budget=math.inf),
+    "rfggd_paper": MethodEntry(_RFGGD, rfggd=True, variant="paper", compare_without_starts=True,
+                               default_budget=math.inf),
+    "rfggd_unconstrained": MethodEntry(_RFGGD, rfggd=True, variant="unconstrained",
+                                       compare_without_starts=True, default_budget=math.inf),
+    "rfggd_starts": MethodEntry(_RFGGD, rfggd=True, variant="verified",
+                                default_starts=DEFAULT_STARTS, default_budget=math.inf),
+}  # fmt: skip
 ALIASES = {"none": "constant"}
-RFGGD_METHODS = ("rfggd", "rfggd_paper", "rfggd_unconstrained", "rfggd_starts")
-VARIANT_OF = {"rfggd_paper": "paper", "rfggd_unconstrained": "unconstrained"}  # method -> variant
-REGISTERED: dict[str, Any] = {}  # name -> factory(settings) -> Method, filled by register_method
+_ENTRIES: dict[str, MethodEntry] = dict(BUILTIN)  # the built-in rows and registered methods
+_CLASSES: dict[str, MethodFactory] = {}  # name -> the registered class (or factory)
 
 
 def canonical(name: str) -> str:
@@ -38,23 +79,66 @@ def canonical(name: str) -> str:
 
 def method_names() -> list[str]:
     """Every method a config or ``--methods`` can name (built-in first)."""
-    return [*BUILTIN, *(n for n in REGISTERED if n not in BUILTIN)]
+    return list(_ENTRIES)
 
 
-def factory(name: str) -> Any:
-    """The factory of a method (importing its module if it is built in)."""
+def entry(name: str) -> MethodEntry:
+    """The row of a method (KeyError for an unknown name)."""
+    return _ENTRIES[canonical(name)]
+
+
+def is_rfggd(name: str) -> bool:
+    """Whether a method name is RFGGD (one of its variants)."""
+    found = _ENTRIES.get(canonical(name))
+    return found is not None and found.rfggd
+
+
+def register_method(name: str, factory: MethodFactory | None = None) -> Any:
+    """Register a method class (or factory) under ``name`` (usable as a class decorator); a
+    name that is not built in gets a row with the default settings."""
+
+    def add(f: MethodFactory) -> MethodFactory:
+        _CLASSES[name] = f
+        _ENTRIES.setdefault(name, MethodEntry())
+        return f
+
+    return add(factory) if factory is not None else add
+
+
+def method_settings(name: str, settings: AdaptSettings, *, compared: bool = False) -> AdaptSettings:
+    """The settings method ``name`` runs with: ``settings`` with the row's variant and default
+    starts, and (``compared``: in a method comparison) without starts where the row says so."""
+    row = entry(name)
+    if row.variant is not None and settings.variant != row.variant:
+        settings = dataclasses.replace(settings, variant=row.variant)
+    if row.default_starts and not settings.starts:
+        settings = dataclasses.replace(settings, starts=row.default_starts)
+    if compared and row.compare_without_starts:
+        settings = dataclasses.replace(settings, starts=0)
+    return settings
+
+
+def make_method(name: str, settings: AdaptSettings) -> Method:
+    """A new instance of the method ``name`` (``none`` is ``constant``), with its settings
+    (:func:`method_settings`): its module is imported if it is built in."""
     name = canonical(name)
-    if name not in REGISTERED and name in BUILTIN:
-        importlib.import_module(BUILTIN[name])
-    return REGISTERED[name]
+    row = entry(name)
+    if name not in _CLASSES and row.module is not None:
+        importlib.import_module(row.module)
+    return _CLASSES[name](method_settings(name, settings))
 
 
 __all__ = [
     "ALIASES",
     "BUILTIN",
-    "RFGGD_METHODS",
-    "VARIANT_OF",
+    "DEFAULT_BUDGET",
+    "DEFAULT_STARTS",
+    "MethodEntry",
     "canonical",
-    "factory",
+    "entry",
+    "is_rfggd",
+    "make_method",
     "method_names",
+    "method_settings",
+    "register_method",
 ]

@@ -16,7 +16,7 @@ Variants (``adaptation.variant``):
 * ``verified`` (default, beyond the paper): every candidate θ + d is re-rolled and accepted only
   if it is better (Case 2: the feasible horizon grew, or stayed with a smaller infeasibility;
   Case 1: the horizon stays fully feasible and R did not drop); a rejection shrinks Δ and the LP
-  is re-solved, an acceptance grows it (:mod:`rfggd_cli.adapt.backtrack`). Iteration stops when
+  is re-solved, an acceptance grows it (:mod:`rfggd_cli.adapt.trust_region`). Iteration stops when
   the run is fully feasible with no reward to improve, when no improving step is found above
   ``trust_radius_min``, or after ``iterations``. The time to infeasibility never decreases.
 * ``paper``: the original code's update θ ← θ + β d with the LP over the box |d_i| ≤ ``paper_box``
@@ -42,65 +42,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rfggd_cli.adapt.assess import Assessment
-from rfggd_cli.adapt.backtrack import Backtrack, backtrack, backtrack_steps
 from rfggd_cli.adapt.lp import DirectionLP, linearised_rows
-from rfggd_cli.adapt.method import Method, MethodRun, Problem, register_method, run_method
+from rfggd_cli.adapt.method import Candidate, Method, MethodRun, Problem, run_method
+from rfggd_cli.adapt.registry import BUILTIN, register_method
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import rank_key, sobol_starts
+from rfggd_cli.adapt.trust_region import (
+    STOP_FEASIBLE,
+    STOP_ITERATIONS,
+    Backtrack,
+    backtrack,
+    backtrack_steps,
+    next_radius,
+    stop_reason,
+)
+from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.rollout import Rollout
-from rfggd_cli.scenarios.base import Scenario
-
-VARIANTS = ("verified", "paper", "unconstrained")
-DEFAULT_STARTS = 64  # global starts of the rfggd_starts method when the config sets none
-STOP_FEASIBLE = "feasible on the whole horizon, no reward to improve"
-STOP_ITERATIONS = "iteration limit"
-STOP_NO_STEP = "no improving step above the minimum trust radius"
-STOP_NO_ASCENT = "no ascent direction in the linearised feasible set"
-
-
-@dataclass(frozen=True)
-class AdaptSettings:
-    """Settings of RFGGD (the ``adaptation:`` block); radii are in the units of θ (1/s)."""
-
-    variant: str = "verified"
-    iterations: int = 20
-    trust_radius: float = 5.0
-    trust_radius_min: float = 1e-3
-    trust_radius_max: float = 100.0
-    grow: float = 2.0
-    shrink: float = 0.5
-    learning_rate: float = 0.01
-    paper_box: float = 100.0
-    starts: int = 0
-    refine: int = 3
-    max_updates_per_step: int = 1
-    seed: int = 0
-    backend: str = "fast"  # QP backend of every rollout (controller.backend)
-
-    def __post_init__(self) -> None:
-        if self.variant not in VARIANTS:
-            raise ValueError(f"variant: expected one of {VARIANTS}, got {self.variant!r}")
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One evaluated candidate (or a start point: candidate 0 of iteration 0).
-
-    start: which global start the candidate belongs to (0: θ₀); limiting: names of the rows
-    that limited its failing step (empty when feasible).
-    """
-
-    iteration: int
-    candidate: int
-    theta: np.ndarray
-    time_to_infeasibility: int
-    case: int
-    accepted: bool
-    trust_radius: float
-    objective: float  # ⟨c, d⟩ predicted by the LP (0 for a start point)
-    reward_sum: float
-    infeasibility: float  # ½ Σ s_j² at the failing step (0 if feasible)
-    start: int = 0
-    limiting: tuple[str, ...] = ()
 
 
 @dataclass
@@ -155,18 +112,14 @@ class RFGGD:
     def sensitivity_passes(self) -> int:
         return self.problem.passes
 
-    # -- evaluation, counted --------------------------------------------------------------
-
-    def evaluate(self, thetas: np.ndarray, **at: object) -> list[Assessment]:
-        """Assessments of θ (K, n_θ) over the horizon, one batched rollout (``at``: x0, k0)."""
-        return self.problem.evaluate(thetas, **at)
+    # -- evaluation, counted (by the problem) ---------------------------------------------
 
     def differentiate(self, a: Assessment) -> Assessment:
         """``a`` with its sensitivities and LP objective (exact Case 2 for ``verified``)."""
         return self.problem.differentiate(a, exact=self.settings.variant == "verified")
 
     def assess(self, theta: np.ndarray, **at: object) -> Assessment:
-        return self.differentiate(self.evaluate(theta, **at)[0])
+        return self.differentiate(self.problem.evaluate(theta, **at)[0])
 
     # -- directions ------------------------------------------------------------------------
 
@@ -213,7 +166,7 @@ class RFGGD:
         return backtrack(
             a,
             radius,
-            evaluate=lambda thetas: self.evaluate(thetas, **at),
+            evaluate=lambda thetas: self.problem.evaluate(thetas, **at),
             **self.step_options(a, max_tries=max_tries, batch=batch),
         )
 
@@ -241,7 +194,7 @@ class _Local:
 class RFGGDMethod(Method):
     """RFGGD behind the method protocol (:mod:`rfggd_cli.adapt.method`): the global starts (if
     ``starts``) are one proposal; each local run proposes the candidates of its verified steps
-    (:func:`rfggd_cli.adapt.backtrack.backtrack_steps`) or its unverified baseline updates; the
+    (:func:`rfggd_cli.adapt.trust_region.backtrack_steps`) or its unverified baseline updates; the
     result is the best end point of the local runs. Sensitivity passes are charged to the
     budget."""
 
@@ -356,14 +309,12 @@ class RFGGDMethod(Method):
         for k, trial in enumerate(bt.trials, start=1):
             self.record(
                 trial.assessment, accepted=trial.accepted, candidate=k, radius=trial.radius,
-                objective_value=trial.objective, start=L.start,
+                predicted_ascent=trial.predicted_ascent, start=L.start, theta=trial.theta,
             )  # fmt: skip
-            self.history[-1] = dataclasses.replace(self.history[-1], theta=trial.theta.copy())
         if bt.accepted is None:
-            reason = {"no ascent": STOP_NO_ASCENT, "minimum radius": STOP_NO_STEP}
-            self._finish(reason.get(bt.reason, bt.reason))
+            self._finish(stop_reason(bt))
             return
-        L.radius = min(bt.accepted.radius * self.settings.grow, self.settings.trust_radius_max)
+        L.radius = next_radius(bt, L.radius, self.settings)
         if not problem.affords(problem.sensitivity_cost):
             L.cur = bt.accepted.assessment
             self._finish("budget used up")
@@ -416,19 +367,11 @@ def adapt_result(run: MethodRun) -> AdaptResult:
     )
 
 
-# ``rfggd`` runs the configured ``adaptation.variant`` (``verified`` unless the config says
-# otherwise); the other names fix theirs.
-register_method("rfggd", RFGGDMethod)
-register_method("rfggd_paper", lambda s: RFGGDMethod(dataclasses.replace(s, variant="paper")))
-register_method(
-    "rfggd_unconstrained", lambda s: RFGGDMethod(dataclasses.replace(s, variant="unconstrained"))
-)
-register_method(
-    "rfggd_starts",
-    lambda s: RFGGDMethod(
-        dataclasses.replace(s, variant="verified", starts=s.starts or DEFAULT_STARTS)
-    ),
-)
+# every row of the methods table that names this module is RFGGD: the row fixes its settings
+# (variant, default starts; rfggd_cli.adapt.registry.method_settings)
+for _name, _row in BUILTIN.items():
+    if _row.module == __name__:
+        register_method(_name, RFGGDMethod)
 
 
-__all__ = ["RFGGD", "VARIANTS", "AdaptResult", "AdaptSettings", "Candidate"]
+__all__ = ["RFGGD", "AdaptResult", "RFGGDMethod", "adapt_result"]

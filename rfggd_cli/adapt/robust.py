@@ -1,7 +1,7 @@
 r"""Robust RFGGD: θ adapted on K sampled true systems at once (``adaptation.robust``).
 
-Each iteration draws two fresh sample sets of the uncertainty block
-(:mod:`rfggd_cli.uncertainty`): a gradient set S_g of K = ``samples`` samples and a
+Each iteration draws two fresh sample sets of the uncertainty model
+(:mod:`rfggd_cli.samples`): a gradient set S_g of K = ``samples`` samples and a
 verification set S_v of ``verify`` samples (rolled out only, so it can be larger). θ is
 rolled out on S_g in one batched rollout (every sample's true system stepping, the nominal
 controller deciding) and every sample is assessed and differentiated (its sensitivities
@@ -32,7 +32,7 @@ In both cases the LP ascends c subject to every sample's linearised margins. Wit
 set (``robust.starts``, default ``adaptation.starts``), the local iterations begin at the best
 of θ₀ and the Sobol points: all ranked on K samples in batched rollouts, the best few re-ranked
 on a verification-sized set (global, then local, as for nominal RFGGD). The trust-region step
-(:mod:`rfggd_cli.adapt.backtrack`) is **verified on S_v**, not on S_g: a candidate is accepted
+(:mod:`rfggd_cli.adapt.trust_region`) is **verified on S_v**, not on S_g: a candidate is accepted
 if on S_v its score (n_safe, n_feasible, E, kind, −m) is larger than θ's, or, θ being Case 1 on
 S_v, it is Case 1 with a mean reward at least θ's. At the end, the result must also beat the
 start θ (the nominal RFGGD θ) on a last fresh set four times ``verify``; if it does not, the
@@ -43,6 +43,7 @@ fractions are on samples the adaptation never saw.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
@@ -50,12 +51,22 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.adapt.assess import REWARD_TOL, Assessment, assess_rollout, case2_direction
-from rfggd_cli.adapt.backtrack import backtrack
 from rfggd_cli.adapt.lp import DirectionLP, binding_rows, linearised_rows
-from rfggd_cli.adapt.rfggd import STOP_ITERATIONS, STOP_NO_ASCENT, STOP_NO_STEP, Candidate
+from rfggd_cli.adapt.method import Candidate
+from rfggd_cli.adapt.settings import AdaptSettings, RobustSettings
 from rfggd_cli.adapt.starts import sobol_starts
+from rfggd_cli.adapt.trust_region import STOP_ITERATIONS, backtrack, next_radius, stop_reason
+from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.samples import (
+    SampleModel,
+    Samples,
+    draw,
+    representative_index,
+    rollout_samples,
+    tile,
+    truth_of,
+)
 from rfggd_cli.sensitivity import rollout_jacobians
-from rfggd_cli.uncertainty import Samples, draw, robust_score, rollout_samples, tile, truth_of
 
 BATCH_CELLS = 2048  # cells (θ × sample) per batched rollout of a global look
 SHORTLIST = 8  # Sobol points re-ranked on a verification-sized set
@@ -103,8 +114,8 @@ class RobustAssessment:
         return 1 if all(e.kind == NONE for e in self.events) else 2
 
     @property
-    def T(self) -> int:
-        """The representative's good horizon E."""
+    def E(self) -> int:
+        """The representative's good horizon E (module docstring)."""
         return self.events[self.rep].E
 
     @property
@@ -193,28 +204,36 @@ class RobustResult:
 
 
 class RobustRFGGD:
-    """Robust RFGGD (module docstring) on a config with an uncertainty block."""
+    """Robust RFGGD (module docstring) on ``scenario`` over ``steps`` steps, robust to the true
+    systems of ``model``; ``seed``: the Monte Carlo evaluation's (sample sets use seeds apart
+    from it)."""
 
-    def __init__(self, config: Any, scenario: Any, settings: Any) -> None:
-        self.config, self.scenario, self.settings = config, scenario, settings
-        self.robust = config.adaptation.robust
-        self.steps = config.steps
+    def __init__(
+        self, scenario: Scenario, steps: int, *, model: SampleModel, seed: int,
+        robust: RobustSettings, settings: AdaptSettings,
+    ) -> None:  # fmt: skip
+        self.scenario, self.steps, self.settings = scenario, steps, settings
+        self.model, self.seed, self.robust = model, seed, robust
         self.lo, self.hi = scenario.bounds[:, 0], scenario.bounds[:, 1]
         self.rollouts = self.passes = 0
 
     def sample_set(self, j: int, size: int) -> Samples:
         """Sample set j (``size`` samples; seeds apart from the evaluation's)."""
-        u = self.config.uncertainty
-        return draw(self.config, self.scenario, range(size), seed=u.seed + SEED_STRIDE * (j + 1))
+        seed = self.seed + SEED_STRIDE * (j + 1)
+        return draw(self.model, self.scenario, range(size), steps=self.steps, seed=seed)
+
+    def _rollout(self, thetas: np.ndarray, samples: Samples) -> Any:
+        return rollout_samples(self.scenario, thetas, samples, steps=self.steps,
+                               backend=self.settings.backend, record=True)  # fmt: skip
 
     def assess(
         self, theta: np.ndarray, samples: Samples, *, gradient: bool = False
     ) -> RobustAssessment:
         """θ on ``samples`` (one batched rollout); with ``gradient``, differentiated too."""
         theta = np.clip(np.asarray(theta, dtype=float), self.lo, self.hi)
-        roll = rollout_samples(self.config, self.scenario, theta, samples, record=True)
+        roll = self._rollout(theta, samples)
         self.rollouts += len(samples)
-        truth = truth_of(self.config, self.scenario, samples)
+        truth = truth_of(self.scenario, samples)
         (out,) = self._assess_cells(roll, truth, theta[None], len(samples))
         if gradient:
             self._differentiate(out, roll, truth)
@@ -230,10 +249,9 @@ class RobustRFGGD:
         for lo in range(0, thetas.shape[0], per_batch):
             part = thetas[lo : lo + per_batch]
             cells = tile(samples, part.shape[0])
-            roll = rollout_samples(self.config, self.scenario, np.repeat(part, K, axis=0), cells,
-                                   record=True)  # fmt: skip
+            roll = self._rollout(np.repeat(part, K, axis=0), cells)
             self.rollouts += len(cells)
-            out += self._assess_cells(roll, truth_of(self.config, self.scenario, cells), part, K)
+            out += self._assess_cells(roll, truth_of(self.scenario, cells), part, K)
         return out
 
     def _assess_cells(
@@ -246,7 +264,7 @@ class RobustRFGGD:
         for p, theta in enumerate(thetas):
             mine = slice(p * K, (p + 1) * K)
             keys = [e.key for e in events[mine]]
-            rep = robust_score(keys, self.robust.objective, self.robust.q)
+            rep = representative_index(keys, self.robust.objective, self.robust.q)
             out.append(RobustAssessment(theta, per[mine], events[mine], rep, self.steps))
         return out
 
@@ -330,15 +348,14 @@ class RobustRFGGD:
             )  # fmt: skip
             for k, trial in enumerate(bt.trials, start=1):
                 record = _record(it, k, trial.assessment, trial.accepted, trial.radius,
-                                 trial.objective, theta=trial.theta)  # fmt: skip
+                                 trial.predicted_ascent, theta=trial.theta)  # fmt: skip
                 out.history.append(record)
             out.iterations = it
             if bt.accepted is None:
-                reasons = {"no ascent": STOP_NO_ASCENT, "minimum radius": STOP_NO_STEP}
-                out.stop_reason = reasons.get(bt.reason, bt.reason)
+                out.stop_reason = stop_reason(bt)
                 break
             theta = bt.accepted.theta.copy()
-            radius = min(bt.accepted.radius * s.grow, s.trust_radius_max)
+            radius = next_radius(bt, radius, s)
         out.theta = self.final_check(np.asarray(theta0, dtype=float), theta, out)
         out.rollouts, out.sensitivity_passes = self.rollouts, self.passes
         return out
@@ -358,12 +375,14 @@ class RobustRFGGD:
 
 
 def _record(
-    it: int, k: int, a: RobustAssessment, accepted: bool, radius: float, obj: float,
+    it: int, k: int, a: RobustAssessment, accepted: bool, radius: float, ascent: float,
     theta: np.ndarray | None = None,
 ) -> Candidate:  # fmt: skip
+    """A robust step's candidate (its score is not kept: NaN; the start has ascent 0)."""
     th = a.theta if theta is None else theta
-    return Candidate(it, k, np.asarray(th, dtype=float).copy(), a.T, a.case, accepted,
-                     float(radius), obj, a.reward, a.infeasibility, 0, a.limiting)  # fmt: skip
+    return Candidate(it, k, np.asarray(th, dtype=float).copy(), a.E, a.case, accepted,
+                     float(radius), math.nan, a.reward, a.infeasibility, 0, a.limiting,
+                     ascent)  # fmt: skip
 
 
 __all__ = [

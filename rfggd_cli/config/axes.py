@@ -11,13 +11,15 @@ from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
-from pydantic import ValidationError
+from rfggd_cli.errors import ConfigError, suggest
 
-from rfggd_cli.config.messages import suggest, validation_problems
-from rfggd_cli.errors import ConfigError
+if TYPE_CHECKING:
+    from rfggd_cli.config.sweep import AxisSpec
+
+Validate = Callable[[dict[str, Any]], list[str]]  # config data -> its problems (none: valid)
 
 CORNER_AXES_MAX = 6  # check every grid corner when the sweep has at most this many axes
 
@@ -98,19 +100,6 @@ def coerce_points(name: str, current: Any, points: Sequence[float]) -> list[floa
     return [int(p) for p in points]
 
 
-def _cell_problems(data: dict[str, Any]) -> list[str]:
-    """Problems of one fully substituted cell config (empty if it validates)."""
-    from rfggd_cli.config.models import ExperimentConfig
-
-    try:
-        ExperimentConfig.model_validate(data)
-    except ConfigError as exc:
-        return exc.problems
-    except ValidationError as exc:
-        return validation_problems(exc)
-    return []
-
-
 def _with_value(base: dict[str, Any], path: PathKey, value: Any) -> dict[str, Any]:
     """A deep copy of ``base`` with the leaf at ``path`` replaced."""
     data = copy.deepcopy(base)
@@ -118,21 +107,20 @@ def _with_value(base: dict[str, Any], path: PathKey, value: Any) -> dict[str, An
     return data
 
 
-def sweep_problems(config: Any) -> list[str]:
+def sweep_problems(
+    base: dict[str, Any], axes: Mapping[str, AxisSpec], *, scenario: str,
+    params: Sequence[str], validate: Validate,
+) -> list[str]:  # fmt: skip
     """Axis targets must exist and be numeric, and each axis' extreme points must give a valid
-    config (then every grid corner, for a few axes)."""
-    from rfggd_cli.config.loading import config_to_dict
-
-    assert config.sweep is not None
-    base = config_to_dict(config)
-    base.pop("sweep", None)
-    params = config.param_names()
+    config (then every grid corner, for a few axes). base: the config without its sweep block,
+    as plain data; scenario, params: its scenario and parameter names; validate: the problems of
+    a config given as plain data."""
     problems: list[str] = []
     extremes: dict[str, tuple[PathKey, list[float | int]]] = {}
     seen: dict[PathKey, str] = {}
-    for name, axis in config.sweep.axes.items():
+    for name, axis in axes.items():
         try:
-            path = resolve_axis(name, config.scenario, params, base)
+            path = resolve_axis(name, scenario, params, base)
             if path in seen:
                 raise ConfigError(f"sweep.axes.{name}: sets the same value as axis `{seen[path]}`")
             seen[path] = name
@@ -145,16 +133,17 @@ def sweep_problems(config: Any) -> list[str]:
         for value in ends:
             problems.extend(
                 f"sweep.axes.{name}: point {value:g} gives {p}"
-                for p in _cell_problems(_with_value(base, path, value))
+                for p in validate(_with_value(base, path, value))
             )
     if not problems and 2 <= len(extremes) <= CORNER_AXES_MAX:
-        problems = _corner_problems(base, extremes)
+        problems = _corner_problems(base, extremes, validate)
     return problems
 
 
 def _corner_problems(
-    base: dict[str, Any], extremes: Mapping[str, tuple[PathKey, list[float | int]]]
-) -> list[str]:
+    base: dict[str, Any], extremes: Mapping[str, tuple[PathKey, list[float | int]]],
+    validate: Validate,
+) -> list[str]:  # fmt: skip
     """Problems of the first grid corner (all axes at an extreme) that does not validate."""
     names = list(extremes)
     for corner in itertools.product(*(ends for _, ends in extremes.values())):
@@ -162,34 +151,11 @@ def _corner_problems(
         for name, value in zip(names, corner, strict=True):
             path = extremes[name][0]
             lookup(data, path[:-1])[path[-1]] = value
-        found = _cell_problems(data)
+        found = validate(data)
         if found:
             at = ", ".join(f"{n}={v:g}" for n, v in zip(names, corner, strict=True))
             return [f"sweep.axes: grid corner ({at}) gives {p}" for p in found]
     return []
 
 
-def axis_target(config: Any, axis: str) -> str:
-    """Dotted config path an axis name sets (``a`` -> ``controller.params.a``)."""
-    from rfggd_cli.config.loading import config_to_dict
-
-    path = resolve_axis(axis, config.scenario, config.param_names(), config_to_dict(config))
-    return ".".join(str(key) for key in path)
-
-
-def cell_config(config: Any, values: Mapping[str, float]) -> Any:
-    """The config of one grid cell: each axis value (keyed by axis name) substituted, integral
-    floats turned into ints for integer fields, and the sweep block removed."""
-    from rfggd_cli.config.loading import config_to_dict, parse_config
-
-    data = config_to_dict(config)
-    data.pop("sweep", None)
-    params = config.param_names()
-    for name, value in values.items():
-        path = resolve_axis(name, config.scenario, params, data)
-        point = coerce_points(name, lookup(data, path), [value])[0]
-        lookup(data, path[:-1])[path[-1]] = point
-    return parse_config(data)
-
-
-__all__ = ["axis_target", "cell_config", "coerce_points", "lookup", "resolve_axis"]
+__all__ = ["coerce_points", "lookup", "resolve_axis", "sweep_problems"]

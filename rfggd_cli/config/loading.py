@@ -18,7 +18,8 @@ import yaml
 from pydantic import ValidationError
 
 from rfggd_cli.config.messages import describe, kind
-from rfggd_cli.config.models import AxisSpec, ExperimentConfig
+from rfggd_cli.config.models import ExperimentConfig, config_to_dict
+from rfggd_cli.config.sweep import AxisSpec
 from rfggd_cli.errors import ConfigError
 
 
@@ -224,19 +225,6 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentCo
     return parse_config(data, overrides, source=str(path))
 
 
-def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
-    """The resolved config as plain JSON/YAML data (tuples as lists, unset options dropped),
-    such that ``parse_config(config_to_dict(c)) == c``. The scenario block follows ``seed``."""
-    data = config.model_dump(mode="json", exclude_none=True)
-    block = config.block.model_dump(mode="json", exclude_none=True)
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        out[key] = value
-        if key == "seed":
-            out[config.spec.name] = block
-    return out
-
-
 def dump_config_yaml(config: ExperimentConfig) -> str:
     """The resolved config as YAML, keys in the models' field order."""
     return yaml.safe_dump(
@@ -246,7 +234,6 @@ def dump_config_yaml(config: ExperimentConfig) -> str:
 
 __all__ = [
     "apply_overrides",
-    "config_to_dict",
     "dump_config_yaml",
     "load_config",
     "load_yaml",

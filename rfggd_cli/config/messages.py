@@ -7,15 +7,14 @@ problem is always named by the path the user wrote (``car.x00: unknown key (did 
 
 from __future__ import annotations
 
-import difflib
 import types
 import typing
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Annotated, Any, Union
 
 from pydantic import BaseModel, ValidationError
 
-SUGGEST_CUTOFF = 0.6  # difflib similarity above which a known name is suggested
+from rfggd_cli.errors import suggest
 
 _EXPECTED = {
     "float_type": "expected a number",
@@ -46,12 +45,6 @@ _KINDS = {
     dict: "mapping",
     type(None): "null",
 }
-
-
-def suggest(word: str, known: Iterable[str]) -> str:
-    """`` (did you mean `x`?)`` for the closest known name, or an empty string."""
-    match = difflib.get_close_matches(word, list(known), n=1, cutoff=SUGGEST_CUTOFF)
-    return f" (did you mean `{match[0]}`?)" if match else ""
 
 
 def kind(value: Any) -> str:
@@ -151,17 +144,14 @@ def key_text(key: Any) -> str:
 
 
 def validation_problems(
-    exc: ValidationError, *, root: type[BaseModel] | None = None, prefix: str = ""
+    exc: ValidationError, *, root: type[BaseModel], prefix: str = ""
 ) -> list[str]:
     """A pydantic ValidationError as ``dotted.key.path: message`` lines.
 
-    root: the model that was validated (for did-you-mean hints; default: the experiment
-    model); prefix: the key path of that model in the YAML (``car`` for a scenario block).
+    root: the model that was validated (for did-you-mean hints; the experiment's:
+    :func:`rfggd_cli.config.models.problems_of`); prefix: the key path of that model in the YAML
+    (``car`` for a scenario block).
     """
-    if root is None:
-        from rfggd_cli.config.models import ExperimentConfig
-
-        root = ExperimentConfig
     lines: list[str] = []
     for error in exc.errors(include_url=False):
         loc = [key for key in error["loc"] if key != "[key]"]
@@ -175,4 +165,4 @@ def validation_problems(
     return lines
 
 
-__all__ = ["describe", "key_text", "kind", "known_keys", "suggest", "validation_problems"]
+__all__ = ["describe", "key_text", "kind", "known_keys", "validation_problems"]

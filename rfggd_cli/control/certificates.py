@@ -16,6 +16,7 @@ or ``cubic`` (κ(ψ) = ψ³).
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,7 +25,7 @@ from rfggd_cli.control.xp import as_time, namespace
 CLASS_K = ("linear", "cubic")
 
 
-class Certificate:
+class Certificate(ABC):
     """Base class; subclasses implement ``value_and_grads``."""
 
     name: str
@@ -36,8 +37,9 @@ class Certificate:
         """Every parameter the row uses (the rate, and lower-order rates of a high-order CBF)."""
         return (self.param,)
 
+    @abstractmethod
     def value_and_grads(self, t: Any, x: Any, theta: Any = None) -> tuple[Any, Any, Any]:
-        raise NotImplementedError
+        """(ψ, ∂ψ/∂t, ∇ₓψ), shapes (B,), (B,), (B, n_x) (module docstring)."""
 
     def value(self, t: Any, x: Any) -> Any:
         """h(t, x) (or V), shape (B,)."""

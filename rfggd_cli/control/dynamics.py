@@ -11,6 +11,7 @@ velocity in f, so that their motion enters the barrier conditions through âˆ‡h Â
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,7 +20,7 @@ import numpy as np
 from rfggd_cli.control.xp import as_time, namespace
 
 
-class ControlAffine:
+class ControlAffine(ABC):
     """Base class: subclasses set ``n_x``, ``n_u``, names, and implement ``f`` and ``g``."""
 
     n_x: int
@@ -27,11 +28,13 @@ class ControlAffine:
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
 
+    @abstractmethod
     def f(self, t: Any, x: Any) -> Any:
-        raise NotImplementedError
+        """The drift f(t, x), shape (B, n_x)."""
 
+    @abstractmethod
     def g(self, t: Any, x: Any) -> Any:
-        raise NotImplementedError
+        """The input matrix g(t, x), shape (B, n_x, n_u)."""
 
     def step(self, t: Any, x: Any, u: Any, dt: float) -> Any:
         """One explicit Euler step; u (B, n_u)."""

@@ -22,8 +22,10 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.artifacts import read_csv
-from rfggd_cli.plots.style import csv_column, cycle_colour, flags, grid_lines, png_figure
+from rfggd_cli.plots.read import csv_column, flags
+from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure
 from rfggd_cli.plots.trajectory import ACTIVE_MARGIN
+from rfggd_cli.rundir import ITERATIONS, TRAJECTORY
 
 PANEL_HEIGHT = 1.9  # inches per panel
 
@@ -131,10 +133,10 @@ def redraw_bounds(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """``bounds.png`` of a run directory whose QP has input bounds (else nothing)."""
     from rfggd_cli.plots.style import run_title
 
-    trajectory = run_dir / "trajectory.csv"
+    trajectory = run_dir / TRAJECTORY
     if not trajectory.is_file() or not bounded_inputs(read_csv(trajectory)):
         return []
-    iterations = run_dir / "iterations.csv"
+    iterations = run_dir / ITERATIONS
     heading = run_title(metrics)
     return [
         plot_bounds(

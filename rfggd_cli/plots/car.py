@@ -15,19 +15,16 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from rfggd_cli.artifacts import read_csv
+from rfggd_cli.plots.read import csv_column, flags, n_rows, number, require
 from rfggd_cli.plots.style import (
-    csv_column,
     cycle_colour,
-    flags,
     grid_lines,
     labelled,
-    n_rows,
-    number,
     params_text,
     png_figure,
-    require,
     run_title,
 )
+from rfggd_cli.rundir import TRAJECTORY, TRAJECTORY_INITIAL
 
 
 def _car_run(path: Path) -> dict[str, Any]:
@@ -144,10 +141,10 @@ def _car_speed(metrics: Mapping[str, Any], trajectory_csv: Path) -> float:
 
 def redraw_car(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """trajectory.png of a car run (with the initial-θ run when it was recorded)."""
-    if not (run_dir / "trajectory.csv").is_file():
+    if not (run_dir / TRAJECTORY).is_file():
         return []
     names = [str(name) for name in metrics.get("param_names") or ("a", "b")]
-    final, initial = run_dir / "trajectory.csv", run_dir / "trajectory_initial.csv"
+    final, initial = run_dir / TRAJECTORY, run_dir / TRAJECTORY_INITIAL
     if initial.is_file():
         runs = [
             (labelled("initial θ", params_text(initial, names)), initial),

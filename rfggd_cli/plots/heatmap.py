@@ -19,19 +19,9 @@ from matplotlib.collections import QuadMesh
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.plots.style import (
-    TTI,
-    csv_column,
-    floats,
-    fmt,
-    grid_lines,
-    log_scale,
-    n_rows,
-    number,
-    png_figure,
-    require,
-    run_title,
-)
+from rfggd_cli.plots.read import TTI, csv_column, floats, fmt, n_rows, number, require
+from rfggd_cli.plots.style import grid_lines, log_scale, png_figure, run_title
+from rfggd_cli.rundir import HEATMAP
 
 GEOMETRIC_RTOL = 1e-6  # relative tolerance on constant log-steps of a geometric (log) axis
 CMAP = matplotlib.colormaps["viridis"].with_extremes(bad="0.82")
@@ -225,7 +215,7 @@ def redraw_sweep(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     max_steps = number(metrics.get("max_steps"), math.nan)
     return [
         plot_heatmap(
-            run_dir / "heatmap.csv",
+            run_dir / HEATMAP,
             run_dir / "heatmap.png",
             title=f"time to infeasibility, {title}" if title else None,
             max_steps=int(max_steps) if math.isfinite(max_steps) else None,

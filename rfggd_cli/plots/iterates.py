@@ -23,18 +23,9 @@ from matplotlib.ticker import MaxNLocator
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.heatmap import axis_label, draw_heatmap_mesh, heatmap_grid, plane_of
-from rfggd_cli.plots.style import (
-    HEADROOM,
-    TTI,
-    csv_column,
-    flags,
-    grid_lines,
-    log_scale,
-    number,
-    png_figure,
-    require,
-    run_title,
-)
+from rfggd_cli.plots.read import TTI, csv_column, flags, number, require
+from rfggd_cli.plots.style import HEADROOM, grid_lines, log_scale, png_figure, run_title
+from rfggd_cli.rundir import HEATMAP, ITERATIONS
 
 WIDE_RATIO = 20.0  # iterates spanning more than this factor get a log axis (no map)
 WIDE_SPAN = 3.0  # ... or spanning more than this many times the map's extent
@@ -291,8 +282,8 @@ def _param_names(metrics: Mapping[str, Any], iterations_csv: Path) -> list[str]:
 
 def redraw_iterates(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """iterates.png (when there are two parameters), over heatmap.csv when the run has one."""
-    iterations = run_dir / "iterations.csv"
-    heatmap = run_dir / "heatmap.csv"
+    iterations = run_dir / ITERATIONS
+    heatmap = run_dir / HEATMAP
     names = _param_names(metrics, iterations)
     if len(names) < 2:
         return []
@@ -314,7 +305,7 @@ def redraw_tti(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     title = run_title(metrics)
     return [
         plot_tti_vs_iteration(
-            run_dir / "iterations.csv",
+            run_dir / ITERATIONS,
             run_dir / "tti_vs_iteration.png",
             max_steps=_physical_limit(metrics),
             title=f"time to infeasibility per iteration, {title}" if title else None,

@@ -23,18 +23,9 @@ from matplotlib.patches import Wedge
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.plots.style import (
-    LINE_STYLES,
-    RC,
-    csv_column,
-    cycle_colour,
-    grid_lines,
-    horizon_files,
-    number,
-    png_figure,
-    require,
-    save_gif,
-)
+from rfggd_cli.plots.read import csv_column, horizon_files, number, require
+from rfggd_cli.plots.style import LINE_STYLES, RC, cycle_colour, grid_lines, png_figure, save_gif
+from rfggd_cli.rundir import TRAJECTORY, TRAJECTORY_INITIAL
 
 PANEL_FIGSIZE = (9.6, 7.2)  # inches, the 2 x 2 leader-follower figure
 TRAIL_SECONDS = 1.0  # length of the follower's trail in the animation
@@ -391,8 +382,8 @@ def _redraw_run(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     side."""
     horizon = metrics.get("horizon")
     label = f"adaptive (H={horizon})" if horizon is not None else "θ"
-    runs = [(label, run_dir / "trajectory.csv")]
-    initial = run_dir / "trajectory_initial.csv"
+    runs = [(label, run_dir / TRAJECTORY)]
+    initial = run_dir / TRAJECTORY_INITIAL
     if initial.is_file():
         runs.insert(0, ("constant (H=0)", initial))
     geometry = _geometry(metrics)
@@ -421,6 +412,6 @@ def redraw_leader_follower(run_dir: Path, metrics: Mapping[str, Any]) -> list[Pa
     (its ``trajectory_H<h>.csv``: ``compare_panels.png``, ``compare_follow.gif``)."""
     if horizon_files(run_dir):
         return _redraw_compare(run_dir, metrics)
-    if (run_dir / "trajectory.csv").is_file():
+    if (run_dir / TRAJECTORY).is_file():
         return _redraw_run(run_dir, metrics)
     return []

@@ -17,16 +17,9 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.artifacts import read_csv
-from rfggd_cli.plots.style import (
-    csv_column,
-    cycle_colour,
-    grid_lines,
-    log_scale,
-    number,
-    png_figure,
-    require,
-    run_title,
-)
+from rfggd_cli.plots.read import csv_column, number, require
+from rfggd_cli.plots.style import cycle_colour, grid_lines, log_scale, png_figure, run_title
+from rfggd_cli.rundir import BEST_SO_FAR
 
 GRID_POINTS = 200  # budget points of the median curves
 
@@ -90,7 +83,7 @@ def redraw_best_so_far(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     heading = run_title(metrics)
     return [
         plot_best_so_far(
-            run_dir / "best_so_far.csv",
+            run_dir / BEST_SO_FAR,
             run_dir / "best_so_far.png",
             horizon=int(steps) if np.isfinite(steps) else None,
             title=f"best objective so far, {heading}" if heading else None,

@@ -32,15 +32,27 @@ from typing import Any
 
 import yaml
 
+from rfggd_cli.config.registry import find_scenario
+from rfggd_cli.config.spec import FigureDraw
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.bounds import redraw_bounds
 from rfggd_cli.plots.heatmap import redraw_sweep
 from rfggd_cli.plots.iterates import redraw_iterates, redraw_tti
 from rfggd_cli.plots.methods import redraw_best_so_far
+from rfggd_cli.plots.read import read_metrics
 from rfggd_cli.plots.robustness import redraw_robustness
-from rfggd_cli.plots.style import read_metrics
 from rfggd_cli.plots.trajectory import redraw_generic
-from rfggd_cli.scenarios.spec import FigureDraw
+from rfggd_cli.rundir import (
+    BEST_SO_FAR,
+    COMPARE,
+    CONFIG,
+    HEATMAP,
+    HORIZONS,
+    ITERATIONS,
+    ROBUSTNESS,
+    TRAJECTORY,
+    TRAJECTORY_INITIAL,
+)
 
 NO_ARTIFACTS = (
     "no artifacts to plot (expected heatmap.csv, trajectory.csv, iterations.csv, horizons.csv "
@@ -53,8 +65,6 @@ def _scenario_figures(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     draws: tuple[FigureDraw, ...] = (redraw_generic,)
     name = metrics.get("scenario") or _configured_scenario(run_dir)
     if isinstance(name, str) and name:
-        from rfggd_cli.scenarios.registry import find_scenario
-
         try:
             spec = find_scenario(name)
         except ConfigError:
@@ -67,7 +77,7 @@ def _scenario_figures(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
 def _configured_scenario(run_dir: Path) -> str | None:
     """``scenario:`` of the directory's config.yaml, if it can be read."""
     try:
-        data = yaml.safe_load((run_dir / "config.yaml").read_text(encoding="utf-8"))
+        data = yaml.safe_load((run_dir / CONFIG).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return None
     return data.get("scenario") if isinstance(data, dict) else None
@@ -92,17 +102,15 @@ class FigureRule:
         return {*self.needs, *self.reads, *((self.unless,) if self.unless else ())}
 
 
-SCENARIO_INPUTS = ("trajectory_initial.csv",)  # read where present (besides trajectory.csv)
+SCENARIO_INPUTS = (TRAJECTORY_INITIAL,)  # read where present (besides trajectory.csv)
 FIGURES = (
-    FigureRule(("heatmap.csv",), redraw_sweep, unless="trajectory.csv"),
-    FigureRule(
-        ("trajectory.csv", "horizons.csv", "compare.csv"), _scenario_figures, reads=SCENARIO_INPUTS
-    ),
-    FigureRule(("iterations.csv",), redraw_iterates, reads=("heatmap.csv",)),
-    FigureRule(("iterations.csv",), redraw_tti),
-    FigureRule(("trajectory.csv",), redraw_bounds),
-    FigureRule(("best_so_far.csv",), redraw_best_so_far),
-    FigureRule(("robustness.csv",), redraw_robustness),
+    FigureRule((HEATMAP,), redraw_sweep, unless=TRAJECTORY),
+    FigureRule((TRAJECTORY, HORIZONS, COMPARE), _scenario_figures, reads=SCENARIO_INPUTS),
+    FigureRule((ITERATIONS,), redraw_iterates, reads=(HEATMAP,)),
+    FigureRule((ITERATIONS,), redraw_tti),
+    FigureRule((TRAJECTORY,), redraw_bounds),
+    FigureRule((BEST_SO_FAR,), redraw_best_so_far),
+    FigureRule((ROBUSTNESS,), redraw_robustness),
 )
 
 

@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.artifacts import read_csv
-from rfggd_cli.plots.style import cycle_colour, grid_lines, number, png_figure, require, run_title
+from rfggd_cli.plots.read import number, require
+from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure, run_title
+from rfggd_cli.rundir import ROBUSTNESS
 
 PANEL_FIGSIZE = (9.6, 4.0)  # inches, the two CDF panels
 LINESTYLES = ("-", "--", ":")  # θ after θ: lines that coincide stay visible
@@ -70,12 +72,12 @@ def redraw_robustness(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """``robustness.png`` of a run with an uncertainty block."""
     steps = number(metrics.get("max_steps"), float("nan"))
     if not np.isfinite(steps):
-        table = read_csv(run_dir / "robustness.csv")
+        table = read_csv(run_dir / ROBUSTNESS)
         steps = max(int(v) for v in table["time_to_infeasibility"])
     heading = run_title(metrics)
     return [
         plot_robustness(
-            run_dir / "robustness.csv",
+            run_dir / ROBUSTNESS,
             run_dir / "robustness.png",
             steps=int(steps),
             dt=number(metrics.get("dt"), 0.0) or None,

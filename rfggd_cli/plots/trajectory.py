@@ -25,17 +25,9 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from rfggd_cli.artifacts import read_csv
-from rfggd_cli.plots.style import (
-    LINE_STYLES,
-    csv_column,
-    cycle_colour,
-    flags,
-    grid_lines,
-    horizon_files,
-    png_figure,
-    require,
-    run_title,
-)
+from rfggd_cli.plots.read import csv_column, flags, horizon_files, require
+from rfggd_cli.plots.style import LINE_STYLES, cycle_colour, grid_lines, png_figure, run_title
+from rfggd_cli.rundir import TRAJECTORY, TRAJECTORY_INITIAL
 
 ACTIVE_MARGIN = 1e-9  # a bound row with a margin at most this is active
 TRAJECTORY_FIGSIZE = (6.4, 5.6)  # inches, two stacked panels
@@ -187,11 +179,11 @@ def redraw_generic(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
                 runs, run_dir / "barriers.png", certificates=certificates, title=heading or None
             )
         ]
-    trajectory = run_dir / "trajectory.csv"
+    trajectory = run_dir / TRAJECTORY
     if not trajectory.is_file():
         return []
     runs = [("θ", trajectory)]
-    initial = run_dir / "trajectory_initial.csv"
+    initial = run_dir / TRAJECTORY_INITIAL
     if initial.is_file():
         runs = [("initial θ", initial), ("final θ", trajectory)]
     return [

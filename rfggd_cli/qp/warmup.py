@@ -1,8 +1,8 @@
-"""``python -m rfggd_cli.qp.warmup``: compile and cache the numba kernels once (``make setup``).
+"""Compile and cache the QP layer's numba kernels once (:mod:`rfggd_cli.warmup`, ``make setup``).
 
 numba compiles a kernel on its first call and caches the machine code under ``__pycache__``;
 doing it at install time keeps the first ``rfggd run`` from paying ~30 s of compilation. Every
-specialisation the package uses is exercised: serial and parallel batches, n = 1 and n > 1,
+specialisation the QP layer uses is exercised: serial and parallel batches, n = 1 and n > 1,
 with and without equalities (m = 0 and m > 0), strictly convex and PSD (proximal-point) P, the
 infeasible (certificate) and unbounded paths, the backward kernel, and the checks that verify
 Clarabel's answers (called from Python on single problems).
@@ -44,21 +44,7 @@ def warm_up() -> float:
         A = np.ones((3, m, 2))
         b = np.zeros((3, m))
         batch.solve_batch(P, q, G, h, A, b, backend="clarabel")
-    _warm_up_scenario_kernels()
     return time.perf_counter() - start
 
 
-def _warm_up_scenario_kernels() -> None:
-    """The compiled rows of the scenarios that have them (the leader-follower), with and
-    without bound rows."""
-    from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
-    from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
-
-    for bounds in ({}, {"v": (-4.0, 4.0)}):
-        sc = leader_follower_scenario(input_bounds=bounds)
-        x, theta = np.tile(sc.x0, (2, 1)), np.tile(sc.theta0, (2, 1))
-        leader_follower_kernel.step_data(sc.controller, 0.0, x, theta)
-
-
-if __name__ == "__main__":
-    print(f"numba kernels compiled and cached in {warm_up():.1f} s")
+__all__ = ["warm_up"]

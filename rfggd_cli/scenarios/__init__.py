@@ -1,35 +1,34 @@
 """Scenarios: one module each (the car, the leader-follower, expression-defined systems), found
-by name through :mod:`rfggd_cli.scenarios.registry`."""
+by name through :mod:`rfggd_cli.config.registry`; :mod:`~rfggd_cli.scenarios.build` turns a
+config into its numerical :class:`~rfggd_cli.control.scenario.Scenario`.
+
+What a scenario module defines, and what a plugin imports to write one, is re-exported here:
+``ScenarioSpec`` and ``Figure`` (:mod:`rfggd_cli.config.spec`), ``Scenario`` and
+``rate_bounds`` (:mod:`rfggd_cli.control.scenario`).
+"""
 
 from __future__ import annotations
 
-from typing import Any
-
-from rfggd_cli.scenarios.base import Scenario as Scenario
-from rfggd_cli.scenarios.base import make_scenario as make_scenario
-from rfggd_cli.scenarios.registry import find_scenario as find_scenario
-from rfggd_cli.scenarios.registry import register_scenario as register_scenario
-from rfggd_cli.scenarios.registry import scenario_names as scenario_names
-from rfggd_cli.scenarios.spec import Figure as Figure
-from rfggd_cli.scenarios.spec import ScenarioSpec as ScenarioSpec
-
-
-def build_scenario(config: Any) -> Scenario:
-    """The numerical scenario of a validated :class:`~rfggd_cli.config.ExperimentConfig`: the
-    scenario module's ``build``, with the controller's robustness margin applied."""
-    from rfggd_cli.scenarios.base import with_margin
-
-    c = config.controller
-    return with_margin(config.spec.build(config), c.margin, c.tune_margin, c.margin_max)
-
+from rfggd_cli.config.registry import find_scenario as find_scenario
+from rfggd_cli.config.registry import register_scenario as register_scenario
+from rfggd_cli.config.registry import scenario_names as scenario_names
+from rfggd_cli.config.spec import Figure as Figure
+from rfggd_cli.config.spec import ScenarioSpec as ScenarioSpec
+from rfggd_cli.config.spec import ScenarioWithConstants as ScenarioWithConstants
+from rfggd_cli.control.scenario import Scenario as Scenario
+from rfggd_cli.control.scenario import rate_bounds as rate_bounds
+from rfggd_cli.scenarios.build import build_scenario as build_scenario
+from rfggd_cli.scenarios.build import make_scenario as make_scenario
 
 __all__ = [
     "Figure",
     "Scenario",
     "ScenarioSpec",
+    "ScenarioWithConstants",
     "build_scenario",
     "find_scenario",
     "make_scenario",
+    "rate_bounds",
     "register_scenario",
     "scenario_names",
 ]

@@ -21,11 +21,12 @@ import numpy as np
 from pydantic import Field, StrictFloat, field_validator
 
 from rfggd_cli.config.base import ConfigModel
+from rfggd_cli.config.spec import Figure, ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP, bound_rows
 from rfggd_cli.control.certificates import AffineBarrier
 from rfggd_cli.control.dynamics import SingleIntegrator
-from rfggd_cli.scenarios.base import Scenario, make_scenario, rate_bounds
-from rfggd_cli.scenarios.spec import Figure, ScenarioSpec
+from rfggd_cli.control.scenario import Scenario, rate_bounds
+from rfggd_cli.scenarios.build import make_scenario
 
 PARAMS = {"a": 3.0, "b": 1.0}  # class-K rates (1/s) of the rear and front barriers
 FLOOR_TOL = 1e-9  # steps; keeps ⌊1/((1 − c)Δt)⌋ from losing a step to rounding
@@ -101,7 +102,7 @@ def _draw(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     return redraw_car(run_dir, metrics)
 
 
-class CarSpec(ScenarioSpec):
+class CarSpec(ScenarioWithConstants):
     """The car; its constant is the front vehicle's speed c (m/s)."""
 
     def constants(self, block: Any) -> dict[str, float]:

@@ -29,6 +29,7 @@ import numpy as np
 from pydantic import Field, StrictFloat, field_validator, model_validator
 
 from rfggd_cli.config.base import ConfigModel, NonNegFloat, PositiveFloat
+from rfggd_cli.config.spec import Figure, ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP, bound_rows
 from rfggd_cli.control.certificates import (
     DistanceBarrier,
@@ -37,8 +38,8 @@ from rfggd_cli.control.certificates import (
     SmoothMinReward,
 )
 from rfggd_cli.control.dynamics import UnicycleWithLeader
-from rfggd_cli.scenarios.base import Scenario, make_scenario, rate_bounds
-from rfggd_cli.scenarios.spec import Figure, ScenarioSpec
+from rfggd_cli.control.scenario import Scenario, rate_bounds
+from rfggd_cli.scenarios.build import make_scenario
 
 PARAMS = {"k": 0.1, "alpha1": 0.15, "alpha2": 0.15, "alpha3": 0.15}  # rates, 1/s
 
@@ -128,7 +129,7 @@ def _draw(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
 LEADER_CONSTANTS = ("leader_speed_x", "leader_amplitude_y", "leader_frequency")
 
 
-class LeaderFollowerSpec(ScenarioSpec):
+class LeaderFollowerSpec(ScenarioWithConstants):
     """The leader-follower; its constants are the leader's motion (m/s, m/s, Hz)."""
 
     def constants(self, block: Any) -> dict[str, float]:

@@ -29,10 +29,10 @@ import numpy as np
 from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr
 
 from rfggd_cli.config.base import ConfigModel, Expression
+from rfggd_cli.config.spec import ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
+from rfggd_cli.control.scenario import Scenario, rate_bounds
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.scenarios.base import Scenario, rate_bounds
-from rfggd_cli.scenarios.spec import ScenarioSpec
 
 if TYPE_CHECKING:  # sympy (~0.3 s to import): only where a system is checked or compiled
     from rfggd_cli.control.symbolic import CompiledSystem, SystemSource
@@ -209,7 +209,7 @@ def build(config: Any) -> Scenario:
     )
 
 
-class SystemSpec(ScenarioSpec):
+class SystemSpec(ScenarioWithConstants):
     """The scenario whose structure is its block: parameters, inputs and states come from it."""
 
     def parameters(self, block: Any) -> dict[str, float | None]:

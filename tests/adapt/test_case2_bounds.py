@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rfggd_cli.adapt.assess import assess, case2_direction, minimum_slacks
+from rfggd_cli.adapt.assess import assess_and_differentiate, case2_direction, minimum_slacks
 from rfggd_cli.config import load_config
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.scenarios.car import car_scenario
@@ -83,14 +83,14 @@ def test_the_bounded_car_fails_on_the_rear_barrier_against_the_speed_bound():
     barrier asks for u ≥ 1 − a h₁ > 0.5, so the limiting rows are cbf_h1 and u_max, and the
     direction raises a (the rear rate) — the only way to make room under the bound."""
     sc = car_scenario(input_bounds={"u": (-0.5, 0.5)})
-    a = assess(sc, np.array([3.0, 1.0]), 150)
+    a = assess_and_differentiate(sc, np.array([3.0, 1.0]), 150)
     assert a.case == 2 and a.limiting == ("cbf_h1", "u_max")
     assert a.direction[0] > 0 and a.direction[0] > abs(a.direction[1])
 
 
 def test_the_acc_at_alpha_5_fails_on_the_headway_barrier_against_the_braking_limit():
     sc = build_scenario(load_config(CONFIGS / "acc.yaml", ["controller.params.alpha=5"]))
-    a = assess(sc, sc.theta0, 1000)
+    a = assess_and_differentiate(sc, sc.theta0, 1000)
     assert 290 < a.T < 320
     assert a.limiting == ("cbf_headway", "u_min")
     # normalised slacks: the violation is shared evenly, in newtons

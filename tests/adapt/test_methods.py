@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from rfggd_cli.adapt.assess import objective
 from rfggd_cli.adapt.method import Problem, make_method, run_method
 from rfggd_cli.adapt.registry import method_names
-from rfggd_cli.adapt.rfggd import AdaptSettings
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.cli import app
 from rfggd_cli.scenarios.car import car_scenario

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rfggd_cli.adapt.rfggd import RFGGD, AdaptSettings
+from rfggd_cli.adapt.rfggd import RFGGD
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import RATE_FLOOR, rank_key, sobol_starts
 from rfggd_cli.config import load_config
 from rfggd_cli.scenarios import build_scenario

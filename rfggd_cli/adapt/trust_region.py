@@ -1,4 +1,4 @@
-r"""The verified trust-region step shared by offline and online RFGGD.
+r"""The verified trust-region step shared by offline, online and robust RFGGD.
 
 From θ with assessment a (its LP objective c) and trust radius Δ, try the radii
 
@@ -13,6 +13,11 @@ Candidates are evaluated ``batch`` radii at a time in one batched rollout (onlin
 one batch of three; offline evaluates one at a time): the first acceptable one in radius order
 wins, so the outcome is the same as trying them one after the other; only the number of
 rollouts differs (a batch evaluates radii the sequential order would not have needed).
+
+After a step, the next radius is :func:`next_radius`: grown from the accepted radius
+(min(r·grow, trust_radius_max)), or, when no radius was acceptable, shrunk from the last radius
+that was rolled out (max(r·shrink, trust_radius_min); unchanged when none was). A local RFGGD run
+(offline or robust) stops at a step without an acceptable radius, for :func:`stop_reason`.
 """
 
 from __future__ import annotations
@@ -24,21 +29,29 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.adapt.assess import Assessment, better
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.errors import SolverError
 
 # an LP objective ⟨c, d⟩ at most this times (1 + ‖c‖₁) is no ascent: rounding of a zero step
 ASCENT_TOL = 1e-14
 
+# why a local RFGGD run stops (metrics.json's stop_reason)
+STOP_FEASIBLE = "feasible on the whole horizon, no reward to improve"
+STOP_ITERATIONS = "iteration limit"
+STOP_NO_STEP = "no improving step above the minimum trust radius"
+STOP_NO_ASCENT = "no ascent direction in the linearised feasible set"
+NO_ASCENT, MINIMUM_RADIUS = "no ascent", "minimum radius"  # Backtrack.reason of a failed step
+
 
 @dataclass(frozen=True, eq=False)
 class Trial:
     """One radius tried: the candidate θ + d, its assessment (the current one when there was no
-    ascent), the radius, the LP objective ⟨c, d⟩ and whether it was accepted."""
+    ascent), the radius, the ascent ⟨c, d⟩ the LP predicts and whether it was accepted."""
 
     theta: np.ndarray
     assessment: Assessment
     radius: float
-    objective: float
+    predicted_ascent: float
     accepted: bool
     ascent: bool = True  # False: the LP found no ascent direction at this radius
 
@@ -100,7 +113,7 @@ def backtrack_steps(
                 break
             if no_ascent(c, d):
                 out.trials.append(Trial(theta + d, current, r, float(c @ d), False, ascent=False))
-                out.reason = "no ascent"
+                out.reason = NO_ASCENT
                 break
             radii.append(r)
             ds.append(d)
@@ -115,7 +128,7 @@ def backtrack_steps(
                     out.accepted = out.trials[-1]
                     return out
         if out.reason or r < min_radius or (max_tries is not None and tries >= max_tries):
-            out.reason = out.reason or "minimum radius"
+            out.reason = out.reason or MINIMUM_RADIUS
             return out
 
 
@@ -137,4 +150,32 @@ def backtrack(
         return done.value
 
 
-__all__ = ["ASCENT_TOL", "Backtrack", "Trial", "backtrack", "backtrack_steps", "no_ascent"]
+def next_radius(bt: Backtrack, radius: float, settings: AdaptSettings) -> float:
+    """The trust radius after the step ``bt`` taken from ``radius`` (module docstring)."""
+    if bt.accepted is not None:
+        return min(bt.accepted.radius * settings.grow, settings.trust_radius_max)
+    evaluated = [trial for trial in bt.trials if trial.ascent]
+    if not evaluated:
+        return radius
+    return max(evaluated[-1].radius * settings.shrink, settings.trust_radius_min)
+
+
+def stop_reason(bt: Backtrack) -> str:
+    """Why a local run ends at the step ``bt``, which found no acceptable radius."""
+    return {NO_ASCENT: STOP_NO_ASCENT, MINIMUM_RADIUS: STOP_NO_STEP}.get(bt.reason, bt.reason)
+
+
+__all__ = [
+    "ASCENT_TOL",
+    "STOP_FEASIBLE",
+    "STOP_ITERATIONS",
+    "STOP_NO_ASCENT",
+    "STOP_NO_STEP",
+    "Backtrack",
+    "Trial",
+    "backtrack",
+    "backtrack_steps",
+    "next_radius",
+    "no_ascent",
+    "stop_reason",
+]

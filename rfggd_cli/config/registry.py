@@ -11,7 +11,9 @@ A scenario is found by the name a config gives under ``scenario:``, in this orde
    directory or ``PYTHONPATH``. The module is imported, i.e. its code runs, as with any plugin;
    the YAML file itself is never evaluated.
 
-The spec's ``name`` is the key of its block in the YAML (for a reference, too).
+The spec's ``name`` is the key of its block in the YAML (for a reference, too). Scenario modules
+are found by importing them by name (:mod:`importlib`), so this module, which the config schema
+uses, imports none of them until a config names one.
 """
 
 from __future__ import annotations
@@ -24,8 +26,8 @@ import re
 import sys
 from functools import cache
 
+from rfggd_cli.config.spec import ScenarioSpec
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.scenarios.spec import ScenarioSpec
 
 ENTRY_POINT_GROUP = "rfggd.scenarios"
 _REFERENCE = re.compile(r"^[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$")

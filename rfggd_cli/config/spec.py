@@ -16,13 +16,19 @@ needs to know about it:
 Scenarios whose structure depends on their block (an expression-defined system declares its
 own parameters, inputs and states) override the ``parameters``/``rates``/``input_names``/
 ``state_names`` hooks instead of setting the static fields; ``problems`` adds checks that need
-the whole config, and ``describe`` the lines ``rfggd validate`` prints about it. ``constants``
-and ``with_constants`` make the scenario's physical constants uncertain (Monte Carlo over model
-mismatch, :mod:`rfggd_cli.uncertainty`).
+the whole config, and ``describe`` the lines ``rfggd validate`` prints about it. A scenario
+whose physical constants may be uncertain (Monte Carlo over model mismatch,
+:mod:`rfggd_cli.samples`) is a :class:`ScenarioWithConstants`: it lists them (``constants``)
+and says how its closed loop uses other values of them (``with_constants``).
+
+The spec lives in the config package because the config schema consults it (a config's block is
+validated against its scenario's ``block``); the scenario modules (:mod:`rfggd_cli.scenarios`)
+import it, never the other way round.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,9 +36,9 @@ from typing import TYPE_CHECKING, Any
 
 from rfggd_cli.config.base import ConfigModel
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # annotations only: a spec's build receives the validated config
     from rfggd_cli.config.models import ExperimentConfig
-    from rfggd_cli.scenarios.base import Scenario
+    from rfggd_cli.control.scenario import Scenario
 
 FigureDraw = Callable[[Path, Mapping[str, Any]], Sequence[Path]]
 
@@ -86,14 +92,8 @@ class ScenarioSpec:
 
     def constants(self, block: Any) -> dict[str, float]:
         """The scenario's physical constants (name → nominal value) that ``uncertainty.mismatch``
-        may draw for the true system (none by default)."""
+        may draw for the true system: none (:class:`ScenarioWithConstants` has some)."""
         return {}
-
-    def with_constants(self, scenario: Scenario, values: Mapping[str, Any]) -> Scenario:
-        """``scenario`` whose dynamics and barriers use ``values`` (name → array (K,), one value
-        per rollout cell) instead of the nominal constants: the true systems of K Monte Carlo
-        samples at once. Only constants of :meth:`constants` are given."""
-        raise NotImplementedError(f"scenario {self.name} declares no constants")
 
     def problems(self, config: ExperimentConfig) -> list[str]:
         """Cross-field problems of a config of this scenario (``key.path: message`` lines)."""
@@ -104,4 +104,19 @@ class ScenarioSpec:
         return []
 
 
-__all__ = ["Figure", "FigureDraw", "ScenarioSpec"]
+@dataclass(frozen=True)
+class ScenarioWithConstants(ScenarioSpec, ABC):
+    """A scenario whose physical constants a Monte Carlo evaluation may draw per sample."""
+
+    @abstractmethod
+    def constants(self, block: Any) -> dict[str, float]:
+        """The constants (name → nominal value) that ``uncertainty.mismatch`` may draw."""
+
+    @abstractmethod
+    def with_constants(self, scenario: Scenario, values: Mapping[str, Any]) -> Scenario:
+        """``scenario`` whose dynamics and barriers use ``values`` (name → array (K,), one value
+        per rollout cell) instead of the nominal constants: the true systems of K Monte Carlo
+        samples at once. Only constants of :meth:`constants` are given."""
+
+
+__all__ = ["Figure", "FigureDraw", "ScenarioSpec", "ScenarioWithConstants"]

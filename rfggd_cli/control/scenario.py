@@ -1,25 +1,25 @@
 """A scenario: the controller π_QP(t, x; θ), its dynamics, the start state and an optional reward.
 
 Everything numerical about a run is here; a scenario module's ``build(config)`` turns a validated
-config into a :class:`Scenario`. ``theta`` vectors are ordered as ``param_names``.
+config into a :class:`Scenario` (:mod:`rfggd_cli.scenarios.build`). ``theta`` vectors are ordered
+as ``param_names``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
 from rfggd_cli.control.dynamics import ControlAffine
 
-if TYPE_CHECKING:
-    from rfggd_cli.scenarios.spec import ScenarioSpec
-
 Reward = Callable[[Any, Any, Any], Any]  # r(t, x (B, n_x), u (B, n_u)) -> (B,)
 Extras = Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]  # (t (K,), x (K, n_x))
+# (scenario, {constant: (K,) values}) -> the scenario whose dynamics and barriers use them
+WithConstants = Callable[["Scenario", Mapping[str, Any]], "Scenario"]
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,9 @@ class Scenario:
     theta0: parameters (n_θ,) in ``controller.param_names`` order; bounds: per parameter
     (lo, hi) box kept by adaptation (0 ≤ α ≤ 1/Δt for class-K rates); reward: r(t, x, u) or None;
     info: scenario constants for titles and metadata; extras: extra trajectory columns
-    (e.g. the car's vehicle positions) from times and states.
+    (e.g. the car's vehicle positions) from times and states; with_constants: the same closed
+    loop with other values of the scenario's physical constants (the true systems of Monte
+    Carlo samples, :mod:`rfggd_cli.samples`), None for a scenario without uncertain constants.
     """
 
     name: str
@@ -43,6 +45,7 @@ class Scenario:
     reward: Reward | None = None
     info: Mapping[str, Any] = field(default_factory=dict)
     extras: Extras | None = None
+    with_constants: WithConstants | None = field(default=None, compare=False, repr=False)
 
     @property
     def dynamics(self) -> ControlAffine:
@@ -90,32 +93,5 @@ def with_margin(scenario: Scenario, margin: float, tune: bool, margin_max: float
     )
 
 
-def make_scenario(
-    spec: ScenarioSpec,
-    *,
-    dt: float = 0.01,
-    params: Mapping[str, float] | None = None,
-    input_bounds: Mapping[str, Any] | None = None,
-    **block: Any,
-) -> Scenario:
-    """A scenario from Python keywords, validated like a config: the Euler step ``dt`` (s),
-    parameters, input bounds, and the fields of the scenario's block (defaults elsewhere).
-
-    A spec that its name does not find (one defined in a script) is registered for this process.
-    """
-    from rfggd_cli.config import parse_config
-    from rfggd_cli.scenarios.registry import find_scenario, register_scenario
-
-    if find_scenario(spec.name) is not spec:
-        register_scenario(spec, replace=True)
-
-    data = {
-        "scenario": spec.name,
-        "dt": dt,
-        "steps": 1,
-        spec.name: block,
-        "controller": {"params": dict(params or {}), "input_bounds": dict(input_bounds or {})},
-    }
-    from rfggd_cli.scenarios import build_scenario
-
-    return build_scenario(parse_config(data))
+__all__ = ["MARGIN_PARAM", "Extras", "Reward", "Scenario", "WithConstants", "rate_bounds",
+           "with_margin"]  # fmt: skip

@@ -21,6 +21,7 @@ row per method) and ``metrics.json``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,10 +30,16 @@ from typing import Any
 
 import numpy as np
 
+from rfggd_cli.adapt.assess import objective
+from rfggd_cli.adapt.method import Problem, make_method, measure_sensitivity_cost, run_method
+from rfggd_cli.adapt.registry import ALIASES, method_names, method_settings
+from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, config_to_dict, parse_config
-from rfggd_cli.errors import ConfigError
-from rfggd_cli.progress import progress_bar
+from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.errors import ConfigError, suggest
+from rfggd_cli.progress import SILENT, Progress
+from rfggd_cli.rundir import BEST_SO_FAR, COMPARE, COMPARE_TABLE
 from rfggd_cli.scenarios import build_scenario
 
 COLUMNS = [
@@ -57,9 +64,6 @@ class MethodsResult:
 
 def parse_methods(text: str) -> list[str]:
     """``"constant,grid,rfggd"`` -> names; ConfigError naming an unknown or repeated method."""
-    from rfggd_cli.adapt.registry import ALIASES, method_names
-    from rfggd_cli.config.messages import suggest
-
     known = [*method_names(), *ALIASES]
     names = [part.strip() for part in text.split(",") if part.strip()]
     if not names:
@@ -76,17 +80,14 @@ def parse_methods(text: str) -> list[str]:
 
 
 def run_one(
-    config_data: dict[str, Any], method: str, seed: int, budget: int, cost: float
-) -> dict[str, Any]:
-    """One method with one seed (a Dask task: plain data in, plain data out)."""
-    from rfggd_cli.adapt.assess import objective
-    from rfggd_cli.adapt.method import Problem, make_method, run_method
-
-    config = parse_config({**config_data, "seed": seed})
-    scenario = build_scenario(config)
+    config: ExperimentConfig, scenario: Scenario, method: str, seed: int, budget: int,
+    cost: float,
+) -> dict[str, Any]:  # fmt: skip
+    """One method with one seed on the config's closed loop (offline, from x₀)."""
+    settings = dataclasses.replace(compared_settings(config, method), seed=seed)
     problem = Problem(scenario, config.steps, backend=config.controller.backend,
                       budget=budget, sensitivity_cost=cost, seed=seed)  # fmt: skip
-    run = run_method(make_method(method, method_settings(config, method)), problem)
+    run = run_method(make_method(method, settings), problem)
     best = run.result
     trace, top = [], -math.inf
     for used, value in problem.trace:
@@ -116,32 +117,40 @@ def run_one(
     }
 
 
+def _task(
+    config_data: dict[str, Any], method: str, seed: int, budget: int, cost: float
+) -> dict[str, Any]:
+    """One method with one seed as a Dask task: plain data in, plain data out."""
+    config = parse_config({**config_data, "seed": seed})
+    return run_one(config, build_scenario(config), method, seed, budget, cost)
+
+
 def compare_methods(
     config: ExperimentConfig,
+    scenario: Scenario,
     *,
     methods: Sequence[str],
     budget: int,
     seeds: int,
-    progress: bool = False,
+    progress: Progress = SILENT,
     workers: int | None = None,
     scheduler: str | None = None,
     sensitivity_cost: float | None = None,
 ) -> MethodsResult:
-    """Run every method (and seed) under ``budget`` rollouts (module docstring)."""
-    from rfggd_cli.adapt.method import Problem, measure_sensitivity_cost
-
+    """Run every method (and seed) under ``budget`` rollouts (module docstring) on the
+    config's ``scenario``."""
     data = config_to_dict(config)
     data.pop("sweep", None)
     data["adaptation"] = {**data.get("adaptation", {}), "mode": "offline"}
-    scenario = build_scenario(config)
+    config = parse_config(data)
     if sensitivity_cost is None:
         probe = Problem(scenario, config.steps, backend=config.controller.backend)
         sensitivity_cost = measure_sensitivity_cost(probe)
     seeded = {m: _is_seeded(m, config) for m in methods}
-    tasks = {(m, s): (data, m, s, budget, sensitivity_cost) for m in methods
+    tasks = {(m, s): (m, s, budget, sensitivity_cost) for m in methods
              for s in (range(seeds) if seeded[m] else range(1))}  # fmt: skip
     results: dict[Any, dict[str, Any]] = {}
-    with progress_bar(progress, "methods × seeds", total=len(tasks)) as bar:
+    with progress.task("methods × seeds", total=len(tasks)) as bar:
 
         def done(key: Any, value: dict[str, Any]) -> None:
             results[key] = value
@@ -149,11 +158,12 @@ def compare_methods(
 
         if workers is None and scheduler is None:
             for key, args in tasks.items():
-                done(key, run_one(*args))
+                done(key, run_one(config, scenario, *args))
         else:
-            from rfggd_cli.cluster import run_tasks
+            from rfggd_cli.cluster import run_tasks  # Dask: only where a cluster is used
 
-            run_tasks(run_one, tasks, done, scheduler=scheduler, workers=workers,
+            remote = {key: (data, *args) for key, args in tasks.items()}
+            run_tasks(_task, remote, done, scheduler=scheduler, workers=workers,
                       name="rfggd-method")  # fmt: skip
     ordered = [results[k] for k in tasks]
     rows = [r["row"] for r in ordered]
@@ -171,32 +181,22 @@ def compare_methods(
 def write_methods(out_dir: Path, result: MethodsResult, scenario: Any) -> list[Path]:
     """compare.csv, best_so_far.csv and compare.md into ``out_dir``; returns the paths."""
     columns = COLUMNS + [f"theta_{n}" for n in scenario.param_names]
-    write_csv_atomic(
-        out_dir / "compare.csv", columns, [[r[c] for c in columns] for r in result.rows]
-    )
-    write_csv_atomic(out_dir / "best_so_far.csv", TRACE_COLUMNS, result.traces)
-    write_text_atomic(out_dir / "compare.md", result.table + "\n")
-    return [out_dir / n for n in ("compare.csv", "best_so_far.csv", "compare.md")]
+    write_csv_atomic(out_dir / COMPARE, columns, [[r[c] for c in columns] for r in result.rows])
+    write_csv_atomic(out_dir / BEST_SO_FAR, TRACE_COLUMNS, result.traces)
+    write_text_atomic(out_dir / COMPARE_TABLE, result.table + "\n")
+    return [out_dir / n for n in (COMPARE, BEST_SO_FAR, COMPARE_TABLE)]
 
 
-def method_settings(config: ExperimentConfig, method: str) -> Any:
+def compared_settings(config: ExperimentConfig, method: str) -> AdaptSettings:
     """The config's adaptation settings for one compared method: ``rfggd``, ``rfggd_paper`` and
     ``rfggd_unconstrained`` run without global starts (``rfggd_starts`` is RFGGD with them), so
-    that the table separates what the starts and the local method each buy."""
-    import dataclasses
-
-    from rfggd_cli.experiment import adapt_settings
-
-    settings = adapt_settings(config)
-    if method in ("rfggd", "rfggd_paper", "rfggd_unconstrained"):
-        settings = dataclasses.replace(settings, starts=0)
-    return settings
+    that the table separates what the starts and the local method each buy (the table of
+    methods says which: :func:`rfggd_cli.adapt.registry.method_settings`)."""
+    return method_settings(method, config.adapt_settings(), compared=True)
 
 
 def _is_seeded(method: str, config: ExperimentConfig) -> bool:
-    from rfggd_cli.adapt.method import make_method
-
-    return bool(make_method(method, method_settings(config, method)).seeded)
+    return bool(make_method(method, compared_settings(config, method)).seeded)
 
 
 def markdown_table(rows: Sequence[dict[str, Any]], steps: int, budget: int, cost: float) -> str:
@@ -233,6 +233,7 @@ def markdown_table(rows: Sequence[dict[str, Any]], steps: int, budget: int, cost
 __all__ = [
     "MethodsResult",
     "compare_methods",
+    "compared_settings",
     "markdown_table",
     "parse_methods",
     "run_one",

@@ -1,0 +1,31 @@
+"""The ``rfggd`` command line: thin Typer commands over the library's jobs.
+
+* :mod:`~rfggd_cli.cli.app`: the Typer application, its global options, the invocation;
+* :mod:`~rfggd_cli.cli.options`: every option, declared once;
+* :mod:`~rfggd_cli.cli.commands`: run, sweep, compare, plot, validate, scenarios;
+* :mod:`~rfggd_cli.cli.reporting`: errors as one line and an exit code (2 for bad input).
+
+:func:`main` is the ``rfggd`` executable: the command (its figures drawn by a figure process,
+:mod:`rfggd_cli.figure_process`), then a prompt exit with its status (:mod:`rfggd_cli.exiting`:
+atexit handlers and flushed output, no interpreter teardown).
+"""
+
+from __future__ import annotations
+
+from rfggd_cli.cli import commands as commands  # registers the commands on the app
+from rfggd_cli.cli.app import Invocation, app
+from rfggd_cli.cli.commands import parse_horizons as parse_horizons
+
+
+def main() -> None:
+    """Console entry point (``rfggd``; module docstring)."""
+    from rfggd_cli.exiting import exit_process
+
+    try:
+        app(prog_name="rfggd", obj=Invocation(figure_process=True))
+    except SystemExit as exc:  # Click ends every standalone command with one
+        exit_process(exc.code)
+    exit_process(0)
+
+
+__all__ = ["app", "main", "parse_horizons"]

@@ -1,0 +1,103 @@
+"""The Typer application, its global options, and what an invocation of it knows.
+
+Commands register on :data:`app` (:mod:`rfggd_cli.cli.commands`); their help comes from their
+docstrings, reflowed (:func:`reflowed`). An invocation's :class:`Invocation` (Click's context
+object) says whether the command may fork a figure process: :func:`rfggd_cli.cli.main` (the
+``rfggd`` executable) says yes; in-process callers of :data:`app` (tests, notebooks) get the
+default, and draw their figures in their own process.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+if TYPE_CHECKING:  # the CLI imports no NumPy until a command runs
+    from rfggd_cli.rundir import FigureDrawer
+
+app = typer.Typer(
+    name="rfggd",
+    help="rfggd: recursive-feasibility-guided adaptation of CBF-CLF-QP parameters "
+    "(Parwana & Panagou, ICRA 2022).\n\n"
+    "Run a scenario, sweep its parameters into time-to-infeasibility heatmaps, compare "
+    "look-ahead horizons and redraw figures, all from one YAML config.",
+    no_args_is_help=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@dataclass(frozen=True)
+class Invocation:
+    """What the caller of :data:`app` says about this run of a command (Click's ``obj``)."""
+
+    figure_process: bool = False  # fork a figure process (only the rfggd process itself)
+
+
+def invocation(ctx: typer.Context) -> Invocation:
+    """The invocation of the running command (the default when the caller gave none)."""
+    return ctx.obj if isinstance(ctx.obj, Invocation) else Invocation()
+
+
+@contextmanager
+def figure_drawer(ctx: typer.Context) -> Iterator[FigureDrawer]:
+    """Who draws the command's figures while it computes: a figure process when the invocation
+    allows one and it can be forked here (:mod:`rfggd_cli.figure_process`), else this
+    process."""
+    # matplotlib-free, but the figure machinery is only for commands that draw
+    from rfggd_cli.figure_process import IN_PROCESS, drawing_in_child
+
+    with drawing_in_child(invocation(ctx).figure_process) as process:
+        yield process if process is not None else IN_PROCESS
+
+
+def reflowed(command: Any) -> Any:
+    """The command with each paragraph of its docstring on one line: Typer's help keeps single
+    line breaks, which a terminal narrower than the source then wraps into ragged lines. (The
+    command docstrings are prose paragraphs; a list or a ``\\b`` block would be flattened.)"""
+    paragraphs = re.split(r"\n[ \t]*\n", (command.__doc__ or "").strip())
+    command.__doc__ = "\n\n".join(
+        " ".join(line.strip() for line in paragraph.splitlines()) for paragraph in paragraphs
+    )
+    return command
+
+
+def _version() -> str:
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("rfggd")
+    except importlib.metadata.PackageNotFoundError:
+        import rfggd_cli
+
+        return str(getattr(rfggd_cli, "__version__", "0.1.0"))
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"rfggd {_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_version_callback,
+            is_eager=True,
+            help="Show the version and exit.",
+        ),
+    ] = False,
+) -> None:
+    """Global options (the app help is given to ``typer.Typer``)."""
+
+
+__all__ = ["Invocation", "app", "figure_drawer", "invocation", "reflowed"]

@@ -1,0 +1,352 @@
+"""The commands: thin wrappers that validate, prepare the output directory and call one job.
+
+Every command validates its config before doing anything else, prepares the output directory,
+then calls one library function (``run_experiment``, ``run_sweep``, ``run_compare``,
+``redraw``); errors become one line and an exit code (:mod:`rfggd_cli.cli.reporting`). The
+jobs and the config are imported inside the commands: ``rfggd --help`` imports none of them.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import typer
+
+from rfggd_cli.cli.app import app, figure_drawer, reflowed
+from rfggd_cli.cli.options import (
+    BudgetOpt,
+    CompareSchedulerOpt,
+    CompareWorkersOpt,
+    ConfigArg,
+    DebugOpt,
+    HorizonsOpt,
+    MethodsOpt,
+    OutOpt,
+    OverwriteOpt,
+    QuietOpt,
+    RunDirArg,
+    RunResumeOpt,
+    RunSchedulerOpt,
+    RunWorkersOpt,
+    SeedsOpt,
+    SensitivityCostOpt,
+    SetOpt,
+    SweepResumeOpt,
+    SweepSchedulerOpt,
+    SweepWorkersOpt,
+)
+from rfggd_cli.cli.reporting import reported
+from rfggd_cli.errors import ConfigError
+from rfggd_cli.progress import bars
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from rfggd_cli.config import ExperimentConfig
+
+
+# -- helpers ----------------------------------------------------------------------------------
+
+
+def _output_dir(
+    config_path: Path, command: str, out: Path | None, *, overwrite: bool, resume: bool = False
+) -> Path:
+    """``--out`` or the default run directory, prepared for writing."""
+    from rfggd_cli.rundir import default_output_dir, prepare_output_dir
+
+    target = out if out is not None else default_output_dir(config_path, command)
+    return prepare_output_dir(target, overwrite=overwrite, resume=resume)
+
+
+def _echo_result(result: Any, out: Path, label: str) -> None:
+    """Print a result's ``summary_lines()`` (if it has them) and where the artifacts are."""
+    summary = getattr(result, "summary_lines", None)
+    if callable(summary):
+        for line in summary():
+            typer.echo(line)
+    typer.echo(f"{label}: {out}")
+
+
+def _exclusive(scheduler: str | None, workers: int | None) -> None:
+    if scheduler is not None and workers is not None:
+        raise ConfigError("--scheduler and --workers exclude each other: give one of them")
+
+
+def _with_cluster(
+    config: ExperimentConfig, scheduler: str | None, workers: int | None
+) -> ExperimentConfig:
+    """The config with ``--scheduler`` / ``--workers`` replacing ``sweep.scheduler/workers``."""
+    if scheduler is None and workers is None:
+        return config
+    from rfggd_cli.config import config_to_dict, parse_config
+
+    data = config_to_dict(config)
+    sweep = data["sweep"]
+    sweep.pop("scheduler", None)
+    sweep.pop("workers", None)
+    if scheduler is not None:
+        sweep["scheduler"] = scheduler
+    if workers is not None:
+        sweep["workers"] = workers
+    try:
+        return parse_config(data, source="--scheduler/--workers")
+    except ConfigError as exc:
+        renamed = [p.replace("sweep.scheduler:", "--scheduler:", 1) for p in exc.problems]
+        raise ConfigError(renamed) from exc
+
+
+def _check_scheduler_address(scheduler: str) -> None:
+    """ConfigError naming --scheduler unless it looks like a Dask address."""
+    from rfggd_cli.config.sweep import is_scheduler_address
+
+    if not is_scheduler_address(scheduler):
+        raise ConfigError(
+            f"--scheduler: expected a Dask scheduler address like tcp://host:8786, got "
+            f"{scheduler!r}"
+        )
+
+
+_HORIZON = re.compile(r"\d+")
+
+
+def parse_horizons(text: str) -> list[int]:
+    """``"0,1,5"`` -> ``[0, 1, 5]``; ConfigError for an empty list, a non-integer, a negative
+    or a repeated horizon."""
+    parts = [part.strip() for part in text.split(",")]
+    if not text.strip():
+        raise ConfigError(
+            "--horizons: expected comma-separated look-ahead steps like 0,1,5, got an empty list"
+        )
+    horizons: list[int] = []
+    for part in parts:
+        if not _HORIZON.fullmatch(part):
+            raise ConfigError(
+                f"--horizons: expected non-negative integers like 0,1,5, got {part!r} in {text!r}"
+            )
+        if int(part) in horizons:
+            raise ConfigError(f"--horizons: horizon {int(part)} is given twice")
+        horizons.append(int(part))
+    return horizons
+
+
+# -- commands ---------------------------------------------------------------------------------
+
+
+@app.command()
+@reflowed
+def run(
+    ctx: typer.Context,
+    config: ConfigArg,
+    overrides: SetOpt = None,
+    out: OutOpt = None,
+    overwrite: OverwriteOpt = False,
+    workers: RunWorkersOpt = None,
+    scheduler: RunSchedulerOpt = None,
+    resume: RunResumeOpt = False,
+    quiet: QuietOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Run one scenario (with its adaptation, if configured) and write a run directory.
+
+    With adaptation.method: rfggd, adaptation.mode says how θ is adapted: offline (the default
+    of most scenarios) iterates RFGGD on the whole horizon from x0 (after adaptation.starts
+    global starts, if set), then runs the final θ; online (the leader-follower's default) adapts
+    before every control step on a look-ahead of adaptation.horizon steps (0 keeps θ
+    constant). `rfggd validate` prints the mode a config resolves to; `rfggd scenarios` lists
+    the defaults.
+
+    With an uncertainty block, θ0, the adapted θ and the robust θ (adaptation.robust) are
+    evaluated on Monte Carlo samples of the true system: robustness.csv and robustness.png.
+    """
+    with reported(debug) as session:
+        _exclusive(scheduler, workers)
+        if resume and out is None:
+            raise ConfigError("--resume: give --out DIR, the run directory to continue")
+        from rfggd_cli.config import load_config
+
+        experiment = load_config(config, overrides or ())
+        if scheduler is not None:
+            _check_scheduler_address(scheduler)
+        session.out = _output_dir(config, "run", out, overwrite=overwrite, resume=resume)
+        with figure_drawer(ctx) as figures:
+            from rfggd_cli.experiment import run_experiment
+
+            result = run_experiment(
+                experiment, out_dir=session.out, progress=bars(not quiet), resume=resume,
+                workers=workers, scheduler=scheduler, figures=figures,
+            )  # fmt: skip
+        if not quiet:
+            _echo_result(result, session.out, "run directory")
+
+
+@app.command()
+@reflowed
+def sweep(
+    ctx: typer.Context,
+    config: ConfigArg,
+    overrides: SetOpt = None,
+    out: OutOpt = None,
+    scheduler: SweepSchedulerOpt = None,
+    workers: SweepWorkersOpt = None,
+    resume: SweepResumeOpt = False,
+    overwrite: OverwriteOpt = False,
+    quiet: QuietOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Sweep the grid of the config's sweep block into a time-to-infeasibility heatmap."""
+    with reported(debug) as session:
+        _exclusive(scheduler, workers)
+        if resume and out is None:
+            raise ConfigError("--resume: give --out DIR, the sweep directory to continue")
+        from rfggd_cli.config import load_config
+
+        experiment = load_config(config, overrides or ())
+        if experiment.sweep is None:
+            raise ConfigError("sweep: the config has no sweep block (add sweep.axes)")
+        experiment = _with_cluster(experiment, scheduler, workers)
+        assert experiment.sweep is not None
+        session.out = _output_dir(config, "sweep", out, overwrite=overwrite, resume=resume)
+        with figure_drawer(ctx) as figures:
+            from rfggd_cli.sweep import run_sweep
+
+            result = run_sweep(
+                experiment, out_dir=session.out, progress=bars(not quiet),
+                scheduler=experiment.sweep.scheduler, workers=experiment.sweep.workers,
+                resume=resume, figures=figures,
+            )  # fmt: skip
+        if not quiet:
+            _echo_result(result, session.out, "sweep directory")
+
+
+@app.command()
+@reflowed
+def compare(
+    ctx: typer.Context,
+    config: ConfigArg,
+    horizons: HorizonsOpt = None,
+    methods: MethodsOpt = None,
+    budget: BudgetOpt = 200,
+    seeds: SeedsOpt = 5,
+    workers: CompareWorkersOpt = None,
+    scheduler: CompareSchedulerOpt = None,
+    sensitivity_cost: SensitivityCostOpt = None,
+    overrides: SetOpt = None,
+    out: OutOpt = None,
+    overwrite: OverwriteOpt = False,
+    quiet: QuietOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Compare online look-ahead horizons (--horizons) and/or adaptation methods under one
+    budget (--methods), one table each, in one directory."""
+    with reported(debug) as session:
+        if horizons is None and methods is None:
+            raise ConfigError("compare: give --horizons, --methods or both")
+        _exclusive(scheduler, workers)
+        steps = parse_horizons(horizons) if horizons is not None else []
+        from rfggd_cli.compare.methods import parse_methods
+
+        names = parse_methods(methods) if methods is not None else []
+        from rfggd_cli.config import load_config
+
+        experiment = load_config(config, overrides or ())
+        session.out = _output_dir(config, "compare", out, overwrite=overwrite)
+        with figure_drawer(ctx) as figures:
+            from rfggd_cli.compare import run_compare
+
+            result = run_compare(
+                experiment, horizons=steps, methods=names, budget=budget, seeds=seeds,
+                workers=workers, scheduler=scheduler, sensitivity_cost=sensitivity_cost,
+                out_dir=session.out, progress=bars(not quiet), figures=figures,
+            )  # fmt: skip
+        if not quiet:
+            _echo_result(result, session.out, "compare directory")
+
+
+@app.command()
+@reflowed
+def plot(run_dir: RunDirArg, quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
+    """Redraw the figures of a run directory from its CSV files."""
+    with reported(debug):
+        if not run_dir.exists():
+            raise ConfigError(f"{run_dir}: no such directory")
+        if not run_dir.is_dir():
+            raise ConfigError(f"{run_dir}: is not a directory")
+        from rfggd_cli.plots import redraw
+
+        written = redraw(run_dir)
+        if not quiet:
+            for path in written:
+                typer.echo(f"wrote {path}")
+
+
+@app.command()
+@reflowed
+def validate(
+    config: ConfigArg,
+    overrides: SetOpt = None,
+    quiet: QuietOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Check a config and print it resolved (defaults filled, overrides applied)."""
+    with reported(debug):
+        from rfggd_cli.config import load_config
+
+        experiment = load_config(config, overrides or ())
+        if not quiet:
+            from rfggd_cli.config import dump_config_yaml
+
+            typer.echo(dump_config_yaml(experiment), nl=False)
+            for line in experiment.spec.describe(experiment):
+                typer.echo(line)
+
+
+def _scenario_table(names: Sequence[str]) -> Table:
+    from pydantic import ValidationError
+    from rich.table import Table
+    from rich.text import Text
+
+    from rfggd_cli.config.registry import find_scenario
+
+    table = Table(caption="* class-K rate (1/s), kept in 0 <= p <= 1/dt")
+    table.add_column("scenario", no_wrap=True, style="bold")
+    table.add_column("parameters (defaults)", ratio=1)
+    table.add_column("description", ratio=2)
+    for name in names:
+        spec = find_scenario(name)
+        assert spec is not None
+        try:
+            block = spec.block()
+        except ValidationError:  # a block without defaults declares its own parameters
+            params = spec.params_help
+        else:
+            rates = spec.rates(block)
+            params = ", ".join(
+                f"{key}{'*' if key in rates else ''}={value:g}"
+                for key, value in spec.parameters(block).items()
+                if value is not None
+            )
+        table.add_row(Text(name), Text(params), Text(spec.description))
+    return table
+
+
+@app.command()
+@reflowed
+def scenarios(quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
+    """List the registered scenarios and their controller parameters."""
+    with reported(debug):
+        from rfggd_cli.config.registry import scenario_names
+
+        names = scenario_names()
+        if quiet:
+            for name in names:
+                typer.echo(name)
+            return
+        from rich.console import Console
+
+        Console(highlight=False).print(_scenario_table(names))
+
+
+__all__ = ["compare", "parse_horizons", "plot", "run", "scenarios", "sweep", "validate"]

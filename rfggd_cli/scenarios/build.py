@@ -1,0 +1,57 @@
+"""The numerical scenario of a config: the only module of the scenarios package that reads one.
+
+:func:`build_scenario` calls the scenario module's ``build(config)`` (its
+:class:`~rfggd_cli.config.spec.ScenarioSpec`), applies the controller's robustness margin and,
+for a scenario with uncertain constants, attaches how its closed loop takes other values of them
+(``Scenario.with_constants``, used by Monte Carlo samples). :func:`make_scenario` builds one from
+Python keywords, validated exactly like a config file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+from rfggd_cli.config.loading import parse_config
+from rfggd_cli.config.models import ExperimentConfig
+from rfggd_cli.config.registry import find_scenario, register_scenario
+from rfggd_cli.config.spec import ScenarioSpec, ScenarioWithConstants
+from rfggd_cli.control.scenario import Scenario, with_margin
+
+
+def build_scenario(config: ExperimentConfig) -> Scenario:
+    """The numerical scenario of a validated config (module docstring)."""
+    spec, c = config.spec, config.controller
+    scenario = with_margin(spec.build(config), c.margin, c.tune_margin, c.margin_max)
+    if isinstance(spec, ScenarioWithConstants):
+        scenario = replace(scenario, with_constants=spec.with_constants)
+    return scenario
+
+
+def make_scenario(
+    spec: ScenarioSpec,
+    *,
+    dt: float = 0.01,
+    params: Mapping[str, float] | None = None,
+    input_bounds: Mapping[str, Any] | None = None,
+    **block: Any,
+) -> Scenario:
+    """A scenario from Python keywords, validated like a config: the Euler step ``dt`` (s),
+    parameters, input bounds, and the fields of the scenario's block (defaults elsewhere).
+
+    A spec that its name does not find (one defined in a script) is registered for this process.
+    """
+    if find_scenario(spec.name) is not spec:
+        register_scenario(spec, replace=True)
+    data = {
+        "scenario": spec.name,
+        "dt": dt,
+        "steps": 1,
+        spec.name: block,
+        "controller": {"params": dict(params or {}), "input_bounds": dict(input_bounds or {})},
+    }
+    return build_scenario(parse_config(data))
+
+
+__all__ = ["build_scenario", "make_scenario"]

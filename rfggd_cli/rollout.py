@@ -9,6 +9,14 @@ T-feasibility); a rollout that never fails has time to infeasibility = ``steps``
 
 Batched: θ (B, n_θ) and x₀ (B, n_x); cells that fail drop out of the batch. Sensitivities w.r.t.
 θ are in :mod:`rfggd_cli.sensitivity`.
+
+A true system that differs from the model (:mod:`rfggd_cli.samples`): the controller always
+uses the scenario; ``truth(cells)`` gives the scenario whose dynamics step the cells ``cells``
+(indices into the batch) and whose barriers say whether they are safe; ``noise`` (steps, B, n_x)
+is added to ẋ at every step (x_{k+1} = x_k + Δt (f + g u + w_k)). With ``safety``,
+``time_to_unsafe`` (B,) is the first step k whose state x_k (k ≤ the time to infeasibility, the
+final state x_steps included) has a true barrier below 0, and ``steps + 1`` if no state does
+(the cell stayed safe).
 """
 
 from __future__ import annotations
@@ -98,13 +106,8 @@ def rollout(
     ``record=False`` (sweeps) keeps only what a summary needs: time to infeasibility, the
     per-step status and the rewards; the other arrays are left empty (size 0 along time).
 
-    A true system that differs from the model (:mod:`rfggd_cli.uncertainty`): the controller
-    always uses ``scenario``; ``truth(cells)`` gives the scenario whose dynamics step the cells
-    ``cells`` (indices into the batch) and whose barriers say whether they are safe; ``noise``
-    (steps, B, n_x) is added to ẋ at every step (x_{k+1} = x_k + Δt (f + g u + w_k)). With
-    ``safety``, ``time_to_unsafe`` (B,) is the first step k whose state x_k (k ≤ the time to
-    infeasibility, the final state x_steps included) has a true barrier below 0, and
-    ``steps + 1`` if no state does (the cell stayed safe).
+    ``truth``, ``noise``, ``safety``: a true system that differs from the model (module
+    docstring).
     """
     ctrl, dyn, dt = scenario.controller, scenario.dynamics, scenario.dt
     theta = np.atleast_2d(np.asarray(theta, dtype=float))
@@ -112,24 +115,14 @@ def rollout(
     x0 = scenario.x0 if x0 is None else x0
     x = np.broadcast_to(np.asarray(x0, dtype=float), (B, dyn.n_x)).copy()
     t0 = scenario.t0 if t0 is None else t0
-    n_z, p = ctrl.n_z, ctrl.n_rows
-    K = steps if record else 0
-    X = np.full((K + 1 if record else 0, B, dyn.n_x), np.nan)
-    Z = np.full((K, B, n_z), np.nan)
-    LAM = np.full((K, B, p), np.nan)
-    ACT = np.zeros((K, B, p), dtype=bool)
-    E = np.full((K, B, p), np.nan)
-    C1 = np.full((K, B, p), np.nan)
-    GG = np.full((K, B, p, n_z), np.nan)
-    R = np.full((steps, B), np.nan)
-    ST = np.full((steps, B), QPStatus.NOT_RUN, dtype=np.int8)
-    tti = np.full(B, steps, dtype=np.int64)
-    unsafe = np.full(B, steps + 1, dtype=np.int64) if safety else None
+    out = _allocated(ctrl.n_z, ctrl.n_rows, dyn.n_x, B, steps, record, safety)
+    out.theta = theta
+    unsafe = out.time_to_unsafe
     P = ctrl.P()
     euler = type(dyn).step is ControlAffine.step  # a dynamics of its own steps itself
     alive = np.arange(B)
     if record:
-        X[0] = x
+        out.x[0] = x
     for k in range(steps):
         if alive.size == 0:
             break
@@ -139,31 +132,20 @@ def rollout(
             _mark_unsafe(unsafe, alive, truth(alive) if truth else scenario, t, xa, k)
         G, h, f, g = ctrl.step_data(t, xa, theta if alive.size == B else theta[alive])
         z, lam, status, act = solve_arrays(P, ctrl.q(t, xa), G, h, backend=backend)
-        ST[k, alive] = status
+        out.status[k, alive] = status
         ok = status == QPStatus.OPTIMAL
         all_ok = bool(ok.all())
         if not all_ok:
-            tti[alive[~ok]] = k
+            out.time_to_infeasibility[alive[~ok]] = k
         live = alive if all_ok else alive[ok]
         zs, xs = (z, xa) if all_ok else (z[ok], xa[ok])
         if record:
-            C1[k, alive] = h
-            GG[k, alive] = G
-            Z[k, live] = zs
-            LAM[k, live] = lam[ok]
-            ACT[k, live] = act[ok]
-            Gs = G if all_ok else G[ok]
-            E[k, live] = (h if all_ok else h[ok]) - np.einsum("bpn,bn->bp", Gs, zs)
+            _record_step(out, k, alive, live, ok, all_ok, G, h, zs, lam, act)
         u = zs[:, : dyn.n_u]
         if scenario.reward is not None:
-            R[k, live] = scenario.reward(t, xs, u)
-        if truth is None and euler:  # ControlAffine.step with the f and g of the QP's rows
-            fs, gs = (f, g) if all_ok else (f[ok], g[ok])
-            x_next = xs + dt * (fs + (gs * u[..., None, :]).sum(-1))
-        elif truth is None:
-            x_next = dyn.step(t, xs, u, dt)
-        else:
-            x_next = truth(live).dynamics.step(t, xs, u, dt)
+            out.rewards[k, live] = scenario.reward(t, xs, u)
+        fs, gs = (f, g) if all_ok else (f[ok], g[ok])
+        x_next = _next_states(scenario, truth(live) if truth else None, euler, t, xs, u, fs, gs)
         if noise is not None:
             x_next = x_next + dt * noise[k, live]
         if live.size == B:
@@ -172,14 +154,66 @@ def rollout(
             x = np.full((B, dyn.n_x), np.nan)
             x[live] = x_next
         if record:
-            X[k + 1, live] = x_next
+            out.x[k + 1, live] = x_next
         alive = live
     if unsafe is not None and alive.size:  # the final state of the cells that never failed
         xa = x if alive.size == B else x[alive]
         t_end = t0 + (k0 + steps) * dt
         _mark_unsafe(unsafe, alive, truth(alive) if truth else scenario, t_end, xa, steps)
-    tgrid = t0 + dt * np.arange(k0, k0 + steps + 1)
-    return Rollout(tgrid, X, Z, LAM, ACT, E, C1, GG, R, ST, tti, theta, steps, unsafe)
+    out.t = t0 + dt * np.arange(k0, k0 + steps + 1)
+    return out
+
+
+def _next_states(
+    scenario: Scenario, true: Scenario | None, euler: bool, t: float, x: np.ndarray,
+    u: np.ndarray, f: np.ndarray, g: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """x_{k+1} of the cells still running: the Euler step with the f and g the QP's rows were
+    built from (``ControlAffine.step``), or the step of a dynamics that steps itself, or of
+    the true system ``true``."""
+    if true is None and euler:
+        return x + scenario.dt * (f + (g * u[..., None, :]).sum(-1))
+    return (scenario.dynamics if true is None else true.dynamics).step(t, x, u, scenario.dt)
+
+
+def _allocated(
+    n_z: int, p: int, n_x: int, B: int, steps: int, record: bool, safety: bool
+) -> Rollout:
+    """The arrays of a rollout before it runs: NaN (the recorded ones of length 0 without
+    ``record``), rewards NaN, statuses NOT_RUN, every cell feasible throughout and safe."""
+    K = steps if record else 0
+    nan = np.nan
+    return Rollout(
+        t=np.zeros(0),
+        x=np.full((K + 1 if record else 0, B, n_x), nan),
+        z=np.full((K, B, n_z), nan),
+        lam=np.full((K, B, p), nan),
+        active=np.zeros((K, B, p), dtype=bool),
+        margins=np.full((K, B, p), nan),
+        C1=np.full((K, B, p), nan),
+        G=np.full((K, B, p, n_z), nan),
+        rewards=np.full((steps, B), nan),
+        status=np.full((steps, B), QPStatus.NOT_RUN, dtype=np.int8),
+        time_to_infeasibility=np.full(B, steps, dtype=np.int64),
+        theta=np.zeros((B, 0)),
+        steps=steps,
+        time_to_unsafe=np.full(B, steps + 1, dtype=np.int64) if safety else None,
+    )
+
+
+def _record_step(
+    out: Rollout, k: int, alive: np.ndarray, live: np.ndarray, ok: np.ndarray, all_ok: bool,
+    G: np.ndarray, h: np.ndarray, zs: np.ndarray, lam: np.ndarray, act: np.ndarray,
+) -> None:  # fmt: skip
+    """Step k's QP data of the cells ``alive`` and solution of those still ``live`` (the
+    solved ones, ``ok``): C1 = h_G, G, z, λ, the active set and the margins e = h_G − G z."""
+    out.C1[k, alive] = h
+    out.G[k, alive] = G
+    out.z[k, live] = zs
+    out.lam[k, live] = lam[ok]
+    out.active[k, live] = act[ok]
+    Gs = G if all_ok else G[ok]
+    out.margins[k, live] = (h if all_ok else h[ok]) - np.einsum("bpn,bn->bp", Gs, zs)
 
 
 def shift_lookahead(

@@ -43,12 +43,8 @@ import numpy as np
 from numba import njit
 
 from rfggd_cli.qp._certify import FARKAS_RADIUS, farkas_radius
+from rfggd_cli.qp._codes import INFEASIBLE, NOT_CONVERGED, OPTIMAL
 from rfggd_cli.qp._linalg import givens
-from rfggd_cli.qp.status import QPStatus
-
-OPTIMAL = int(QPStatus.OPTIMAL)
-INFEASIBLE = int(QPStatus.INFEASIBLE)
-NOT_CONVERGED = int(QPStatus.FAILED)
 
 DEPENDENT_TOL = 1e-12  # ‖d₂‖ ≤ DEPENDENT_TOL·‖d‖: the normal lies in the span of the working set
 _U = 2.220446049250313e-16
@@ -167,6 +163,135 @@ def _certified(G, h, A, b, x, y, nu):
 
 
 @njit(cache=True)
+def _unconstrained(J, c, x):
+    """x = −J Jᵀ c, the minimiser of ½xᵀHx + cᵀx (H⁻¹ = J Jᵀ); returns ‖J‖_F."""
+    n = J.shape[0]
+    jnorm = 0.0
+    for i in range(n):
+        for k in range(n):
+            jnorm += J[i, k] * J[i, k]
+    jnorm = np.sqrt(jnorm)
+    for i in range(n):
+        s = 0.0
+        for k in range(n):
+            t = 0.0
+            for j in range(n):
+                t += J[j, k] * c[j]
+            s -= J[i, k] * t
+        x[i] = s
+    return jnorm
+
+
+@njit(cache=True)
+def _add_equalities(J, R, G, h, A, b, x, u, ws_row, ws_sign, eq_used, work, jnorm, cert):
+    """Add each equality to the working set with a full step (oriented towards its residual);
+    one implied by those already held is redundant and skipped. Returns (m, the equalities
+    that could not be added nor certified, INFEASIBLE or −1); ``work`` = (normal, d, z, r),
+    ``cert`` = (y_cert, nu_cert)."""
+    n, me = J.shape[0], A.shape[0]
+    normal, d, z, r = work
+    y_cert, nu_cert = cert
+    skipped = 0
+    m = 0
+    for k in range(me):
+        v = -b[k]
+        for j in range(n):
+            v += A[k, j] * x[j]
+        sgn = 1.0 if v >= 0.0 else -1.0
+        for j in range(n):
+            normal[j] = sgn * A[k, j]
+        d2, thr = _directions(J, R, normal, m, d, z, r, jnorm)
+        if m >= n or d2 <= thr:
+            if abs(v) <= row_tol(A, b, x, k):
+                continue  # redundant: implied by the equalities already held
+            _certificate(ws_row, ws_sign, r, m, k, sgn, y_cert, nu_cert, me)
+            if _certified(G, h, A, b, x, y_cert, nu_cert):
+                return m, skipped, INFEASIBLE
+            skipped += 1
+            continue
+        t = abs(v) / (d2 * d2)
+        for j in range(n):
+            x[j] -= t * z[j]
+        for a in range(m):
+            u[a] -= t * r[a]
+        _add(J, R, d, m)
+        ws_row[m] = k
+        ws_sign[m] = sgn
+        u[m] = t
+        m += 1
+        eq_used[k] = True
+    return m, skipped, -1
+
+
+@njit(cache=True)
+def _most_violated(G, h, x, act, aside):
+    """The inequality violated most beyond its rounding tolerance (not in the working set, not
+    set aside), or −1 when none is."""
+    n = x.shape[0]
+    worst = -1
+    wv = 0.0
+    for i in range(G.shape[0]):
+        if act[i] or aside[i]:
+            continue
+        v = -h[i]
+        for j in range(n):
+            v += G[i, j] * x[j]
+        tol = row_tol(G, h, x, i)
+        if v > tol and v - tol > wv:
+            wv = v - tol
+            worst = i
+    return worst
+
+
+@njit(cache=True)
+def _step_lengths(G, h, x, ip, ws_row, r, u, m, me, d2, thr):
+    """(t1, the working-set entry that blocks at t1, t2): the dual step t1 after which an
+    inequality's multiplier reaches 0, and the primal step t2 that satisfies constraint ip
+    (inf when the normal lies in the span of the working set)."""
+    n = x.shape[0]
+    viol = -h[ip]
+    for j in range(n):
+        viol += G[ip, j] * x[j]
+    t2 = np.inf
+    if m < n and d2 > thr:
+        t2 = max(viol, 0.0) / (d2 * d2)
+    t1 = np.inf
+    kblock = -1
+    for a in range(m):
+        if ws_row[a] >= me and r[a] > 0.0:
+            ta = u[a] / r[a]
+            if ta < t1:
+                t1 = ta
+                kblock = a
+    return t1, kblock, t2
+
+
+@njit(cache=True)
+def _drop_entry(J, R, ws_row, ws_sign, u, act, kblock, m, me):
+    """Drop working-set entry ``kblock`` (an inequality); returns the new size."""
+    act[ws_row[kblock] - me] = False
+    _drop(J, R, kblock, m)
+    for a in range(kblock, m - 1):
+        ws_row[a] = ws_row[a + 1]
+        ws_sign[a] = ws_sign[a + 1]
+        u[a] = u[a + 1]
+    m -= 1
+    u[m] = 0.0
+    return m
+
+
+@njit(cache=True)
+def _multipliers(ws_row, ws_sign, u, m, me, lam, nu):
+    """ν and λ from the working set's multipliers (of the oriented normals)."""
+    for a in range(m):
+        row = ws_row[a]
+        if row < me:
+            nu[row] = ws_sign[a] * u[a]
+        else:
+            lam[row - me] = max(u[a], 0.0)
+
+
+@njit(cache=True)
 def dual_active_set(J, c, G, h, A, b, x, lam, nu, act, eq_used, y_cert, nu_cert, max_iter):
     """Goldfarb–Idnani on min ½xᵀHx + cᵀx s.t. Ax = b, Gx ≤ h, with J = L⁻ᵀ on entry.
 
@@ -183,19 +308,7 @@ def dual_active_set(J, c, G, h, A, b, x, lam, nu, act, eq_used, y_cert, nu_cert,
     n = J.shape[0]
     p = G.shape[0]
     me = A.shape[0]
-    jnorm = 0.0
-    for i in range(n):
-        for k in range(n):
-            jnorm += J[i, k] * J[i, k]
-    jnorm = np.sqrt(jnorm)
-    for i in range(n):
-        s = 0.0
-        for k in range(n):
-            t = 0.0
-            for j in range(n):
-                t += J[j, k] * c[j]
-            s -= J[i, k] * t
-        x[i] = s
+    jnorm = _unconstrained(J, c, x)
     for i in range(p):
         lam[i] = 0.0
         act[i] = False
@@ -214,77 +327,21 @@ def dual_active_set(J, c, G, h, A, b, x, lam, nu, act, eq_used, y_cert, nu_cert,
     normal = vec[5]
     ws_row = np.empty(n, dtype=np.int64)  # row of each working-set entry: k < me equality k
     aside = np.zeros(p, dtype=np.bool_)  # inequalities set aside (see the docstring)
-    skipped = 0
-    m = 0
-    # equalities, each added with a full step
-    for k in range(me):
-        v = -b[k]
-        for j in range(n):
-            v += A[k, j] * x[j]
-        sgn = 1.0 if v >= 0.0 else -1.0
-        for j in range(n):
-            normal[j] = sgn * A[k, j]
-        d2, thr = _directions(J, R, normal, m, d, z, r, jnorm)
-        if m >= n or d2 <= thr:
-            if abs(v) <= row_tol(A, b, x, k):
-                continue  # redundant: implied by the equalities already held
-            _certificate(ws_row, ws_sign, r, m, k, sgn, y_cert, nu_cert, me)
-            if _certified(G, h, A, b, x, y_cert, nu_cert):
-                return INFEASIBLE, skipped
-            skipped += 1
-            continue
-        t = abs(v) / (d2 * d2)
-        for j in range(n):
-            x[j] -= t * z[j]
-        for a in range(m):
-            u[a] -= t * r[a]
-        _add(J, R, d, m)
-        ws_row[m] = k
-        ws_sign[m] = sgn
-        u[m] = t
-        m += 1
-        eq_used[k] = True
+    m, skipped, status = _add_equalities(J, R, G, h, A, b, x, u, ws_row, ws_sign, eq_used,
+                                         (normal, d, z, r), jnorm, (y_cert, nu_cert))  # fmt: skip
+    if status == INFEASIBLE:
+        return INFEASIBLE, skipped
     for _ in range(max_iter):
-        worst = -1
-        wv = 0.0
-        for i in range(p):
-            if act[i] or aside[i]:
-                continue
-            v = -h[i]
-            for j in range(n):
-                v += G[i, j] * x[j]
-            tol = row_tol(G, h, x, i)
-            if v > tol and v - tol > wv:
-                wv = v - tol
-                worst = i
-        if worst < 0:
-            for a in range(m):
-                row = ws_row[a]
-                if row < me:
-                    nu[row] = ws_sign[a] * u[a]
-                else:
-                    lam[row - me] = max(u[a], 0.0)
+        ip = _most_violated(G, h, x, act, aside)
+        if ip < 0:
+            _multipliers(ws_row, ws_sign, u, m, me, lam, nu)
             return OPTIMAL, skipped
-        ip = worst
         for j in range(n):
             normal[j] = G[ip, j]
         u_p = 0.0
         while True:
             d2, thr = _directions(J, R, normal, m, d, z, r, jnorm)
-            viol = -h[ip]
-            for j in range(n):
-                viol += G[ip, j] * x[j]
-            t2 = np.inf
-            if m < n and d2 > thr:
-                t2 = max(viol, 0.0) / (d2 * d2)
-            t1 = np.inf
-            kblock = -1
-            for a in range(m):
-                if ws_row[a] >= me and r[a] > 0.0:
-                    ta = u[a] / r[a]
-                    if ta < t1:
-                        t1 = ta
-                        kblock = a
+            t1, kblock, t2 = _step_lengths(G, h, x, ip, ws_row, r, u, m, me, d2, thr)
             if t1 == np.inf and t2 == np.inf:
                 _certificate(ws_row, ws_sign, r, m, me + ip, 1.0, y_cert, nu_cert, me)
                 if _certified(G, h, A, b, x, y_cert, nu_cert):
@@ -307,13 +364,5 @@ def dual_active_set(J, c, G, h, A, b, x, lam, nu, act, eq_used, y_cert, nu_cert,
                 m += 1
                 act[ip] = True
                 break
-            # drop the blocking inequality and retry the same ip
-            act[ws_row[kblock] - me] = False
-            _drop(J, R, kblock, m)
-            for a in range(kblock, m - 1):
-                ws_row[a] = ws_row[a + 1]
-                ws_sign[a] = ws_sign[a + 1]
-                u[a] = u[a + 1]
-            m -= 1
-            u[m] = 0.0
+            m = _drop_entry(J, R, ws_row, ws_sign, u, act, kblock, m, me)  # and retry ip
     return NOT_CONVERGED, skipped

@@ -5,7 +5,7 @@ r"""One variable, no equalities: the QP in closed form, a whole batch at once in
 The feasible set is the interval [lo, hi], lo = max over g_i < 0 of h_i/g_i, hi = min over
 g_i > 0 of h_i/g_i (the car's QP has this shape). This module computes, with NumPy's
 elementwise IEEE arithmetic in the same order of operations, exactly what the compiled kernel
-computes for such a problem (``_kernels._solve_1d``, ``_kernels._verify_1d``,
+computes for such a problem (``_one_variable.solve_1d``, ``_one_variable.verify_1d``,
 ``_kernels._solve_and_mark``), bit for bit, so that the answers do not depend on which one ran
 (``tests/qp/test_closed_form.py``). It needs no numba: a process whose QPs all have this shape
 (``rfggd run configs/car.yaml``) never imports or initialises it.
@@ -96,7 +96,7 @@ def solve_batch(
 
 
 def _kkt_residual(a, q, g, h, z, lam) -> np.ndarray:
-    """The kernel's one-pass KKT residual of the 1-D closed form (``_kernels._verify_1d``, with
+    """The kernel's one-pass KKT residual of the 1-D closed form (``_one_variable.verify_1d``, with
     a = P₀₀ unsymmetrised as there): stationarity |a z + q + Σ g_i λ_i| / (1 + max term),
     primal infeasibility and complementarity per finite row, scaled by 1 + |h_i| + |g_i z|.
     Its maxima are the kernel's ``max``, which never lets a NaN term replace the running

@@ -42,13 +42,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def active_set(lam: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """Active mask A = {λ_i > τ}, τ = tol · max(1, ‖λ‖_∞); lam: (B, p) -> bool (B, p)."""
-    lam = np.nan_to_num(lam, nan=0.0)
-    scale = np.maximum(1.0, np.abs(lam).max(axis=1, keepdims=True)) if lam.size else 1.0
-    return lam > tol * scale
-
-
 def kkt_matrix(
     P: np.ndarray, G: np.ndarray, active: np.ndarray, E: np.ndarray | None = None
 ) -> np.ndarray:

@@ -108,6 +108,98 @@ def _constants(ctrl: Any) -> tuple | None:
 
 
 @njit(cache=True, nogil=True)
+def _dynamics(b, x, geo, vy, f, g):
+    """Row b of f = (0, 0, 0, v_Lx, v_Ly) and g = [(cos ψ, sin ψ, 0, 0, 0), (0, 0, 1, 0, 0)];
+    returns (cos ψ, sin ψ)."""
+    psi = x[b, 2]
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    f[b, 0] = 0.0
+    f[b, 1] = 0.0
+    f[b, 2] = 0.0
+    f[b, 3] = geo[6]
+    f[b, 4] = vy
+    for i in range(N_X):
+        g[b, i, 0] = 0.0
+        g[b, i, 1] = 0.0
+    g[b, 0, 0] = cp
+    g[b, 1, 0] = sp
+    g[b, 2, 1] = 1.0
+    return cp, sp
+
+
+@njit(cache=True, nogil=True)
+def _certificates(b, x, cp, sp, geo, half, scale, vals, grads):
+    """The four certificates' values and gradients at row b (module docstring)."""
+    dx = x[b, 3] - x[b, 0]
+    dy = x[b, 4] - x[b, 1]
+    s2 = dx * dx + dy * dy
+    s = math.sqrt(s2)
+    # h1 (kind max) and h2 (kind min): normalised squared distance
+    for j in range(2):
+        s_min, s_max = geo[2 * j], geo[2 * j + 1]
+        den = s_max**2 - s_min**2
+        if j == 0:
+            vals[j] = (s_max**2 - s2) / den
+            k = 2.0 * -1.0 / den
+        else:
+            vals[j] = (s2 - s_min**2) / den
+            k = 2.0 * 1.0 / den
+        grads[j, 0] = -k * dx
+        grads[j, 1] = -k * dy
+        grads[j, 2] = 0.0
+        grads[j, 3] = k * dx
+        grads[j, 4] = k * dy
+    # h3: field of view
+    c = dx * cp + dy * sp
+    vals[2] = (c / s - half) * scale
+    s3 = s * s * s
+    ddx = cp / s - c * dx / s3
+    ddy = sp / s - c * dy / s3
+    dpsi = (-dx * sp + dy * cp) / s
+    grads[2, 0] = -ddx * scale
+    grads[2, 1] = -ddy * scale
+    grads[2, 2] = dpsi * scale
+    grads[2, 3] = ddx * scale
+    grads[2, 4] = ddy * scale
+    # V: squared distance error
+    e = s - geo[5]
+    vals[3] = e * e
+    kv = 2.0 * e / s
+    grads[3, 0] = -kv * dx
+    grads[3, 1] = -kv * dy
+    grads[3, 2] = 0.0
+    grads[3, 3] = kv * dx
+    grads[3, 4] = kv * dy
+
+
+@njit(cache=True, nogil=True)
+def _certificate_rows(b, vals, grads, f, g, theta, rates, margin_index, margins_on, geo, G, h):
+    """Rows 0 … 3 of G and h_G at row b: CBF rows −L_g h u ≤ L_f h + α h (− ε), the CLF row
+    L_g V u − δ ≤ −L_f V − k V (:mod:`rfggd_cli.control.cbf_clf_qp`)."""
+    for m in range(N_CERT):
+        lf = 0.0
+        for i in range(N_X):
+            lf += grads[m, i] * f[b, i]
+        lg0 = grads[m, 0] * g[b, 0, 0]
+        lg1 = grads[m, 0] * g[b, 0, 1]
+        for i in range(1, N_X):
+            lg0 += grads[m, i] * g[b, i, 0]
+            lg1 += grads[m, i] * g[b, i, 1]
+        kappa = vals[m]  # linear class-K
+        rate = theta[b, rates[m]]
+        sign = -1.0 if m < 3 else 1.0
+        G[b, m, 0] = lg0 * sign
+        G[b, m, 1] = lg1 * sign
+        G[b, m, 2] = -1.0 if m == 3 else 0.0
+        hm = (0.0 + lf + rate * kappa) * (-sign)
+        if margins_on:
+            eps = theta[b, margin_index] if margin_index >= 0 else geo[9]
+            hm = hm - eps * 1.0 if m < 3 else hm - eps * 0.0
+        h[b, m] = hm
+
+
+@njit(cache=True, nogil=True)
 def _rows(t, x, theta, rates, margin_index, margins_on, geo, rows, h_b):
     """The kernel (module docstring); geo = (s_min₁, s_max₁, s_min₂, s_max₂, cos(φ/2), s_d,
     v_Lx, A, f_L, ε)."""
@@ -124,81 +216,9 @@ def _rows(t, x, theta, rates, margin_index, margins_on, geo, rows, h_b):
     scale = 1.0 / (1.0 - half)
     vy = geo[7] * math.sin(2.0 * math.pi * geo[8] * t)
     for b in range(B):
-        # dynamics: f = (0, 0, 0, v_Lx, v_Ly), g = [(cos ψ, sin ψ, 0, 0, 0), (0, 0, 1, 0, 0)]
-        psi = x[b, 2]
-        cp = math.cos(psi)
-        sp = math.sin(psi)
-        f[b, 0] = 0.0
-        f[b, 1] = 0.0
-        f[b, 2] = 0.0
-        f[b, 3] = geo[6]
-        f[b, 4] = vy
-        for i in range(N_X):
-            g[b, i, 0] = 0.0
-            g[b, i, 1] = 0.0
-        g[b, 0, 0] = cp
-        g[b, 1, 0] = sp
-        g[b, 2, 1] = 1.0
-        dx = x[b, 3] - x[b, 0]
-        dy = x[b, 4] - x[b, 1]
-        s2 = dx * dx + dy * dy
-        s = math.sqrt(s2)
-        # h1 (kind max) and h2 (kind min): normalised squared distance
-        for j in range(2):
-            s_min, s_max = geo[2 * j], geo[2 * j + 1]
-            den = s_max**2 - s_min**2
-            if j == 0:
-                vals[j] = (s_max**2 - s2) / den
-                k = 2.0 * -1.0 / den
-            else:
-                vals[j] = (s2 - s_min**2) / den
-                k = 2.0 * 1.0 / den
-            grads[j, 0] = -k * dx
-            grads[j, 1] = -k * dy
-            grads[j, 2] = 0.0
-            grads[j, 3] = k * dx
-            grads[j, 4] = k * dy
-        # h3: field of view
-        c = dx * cp + dy * sp
-        vals[2] = (c / s - half) * scale
-        s3 = s * s * s
-        ddx = cp / s - c * dx / s3
-        ddy = sp / s - c * dy / s3
-        dpsi = (-dx * sp + dy * cp) / s
-        grads[2, 0] = -ddx * scale
-        grads[2, 1] = -ddy * scale
-        grads[2, 2] = dpsi * scale
-        grads[2, 3] = ddx * scale
-        grads[2, 4] = ddy * scale
-        # V: squared distance error
-        e = s - geo[5]
-        vals[3] = e * e
-        kv = 2.0 * e / s
-        grads[3, 0] = -kv * dx
-        grads[3, 1] = -kv * dy
-        grads[3, 2] = 0.0
-        grads[3, 3] = kv * dx
-        grads[3, 4] = kv * dy
-        for m in range(N_CERT):
-            lf = 0.0
-            for i in range(N_X):
-                lf += grads[m, i] * f[b, i]
-            lg0 = grads[m, 0] * g[b, 0, 0]
-            lg1 = grads[m, 0] * g[b, 0, 1]
-            for i in range(1, N_X):
-                lg0 += grads[m, i] * g[b, i, 0]
-                lg1 += grads[m, i] * g[b, i, 1]
-            kappa = vals[m]  # linear class-K
-            rate = theta[b, rates[m]]
-            sign = -1.0 if m < 3 else 1.0
-            G[b, m, 0] = lg0 * sign
-            G[b, m, 1] = lg1 * sign
-            G[b, m, 2] = -1.0 if m == 3 else 0.0
-            hm = (0.0 + lf + rate * kappa) * (-sign)
-            if margins_on:
-                eps = theta[b, margin_index] if margin_index >= 0 else geo[9]
-                hm = hm - eps * 1.0 if m < 3 else hm - eps * 0.0
-            h[b, m] = hm
+        cp, sp = _dynamics(b, x, geo, vy, f, g)
+        _certificates(b, x, cp, sp, geo, half, scale, vals, grads)
+        _certificate_rows(b, vals, grads, f, g, theta, rates, margin_index, margins_on, geo, G, h)
         for r in range(nb):
             for col in range(N_U + 1):
                 G[b, N_CERT + r, col] = rows[r, col] + 0.0

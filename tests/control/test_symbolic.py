@@ -10,7 +10,7 @@ import sympy
 
 from rfggd_cli.complex_step import H, jacobians
 from rfggd_cli.config import load_config, parse_config
-from rfggd_cli.control.symbolic import compile_exprs
+from rfggd_cli.control.compiled import compile_exprs
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.expressions import FUNCTIONS
 from rfggd_cli.scenarios import build_scenario

@@ -1,0 +1,144 @@
+r"""The cost and the input-bound rows of an expression system.
+
+The **cost** c(t, x, u), at most quadratic in u: H = ∂²c/∂u² (must be constant in t and x and
+positive semidefinite) and l(t, x) = ∂c/∂u at u = 0, so that c = ½uᵀHu + lᵀu + const; the
+default cost is ‖u‖². **Bounds** ``{input: (lo, hi)}``: numbers as numbers (±inf: no row),
+expressions in t, x and the constants compiled (:mod:`rfggd_cli.control.compiled`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import sympy
+
+from rfggd_cli.control.cbf_clf_qp import BoundRow
+from rfggd_cli.control.compiled import Compiled
+from rfggd_cli.control.expression_parts import ExpressionBound
+from rfggd_cli.control.lie import Symbols
+from rfggd_cli.control.system_source import Collector, SystemSource
+
+PSD_TOL = 1e-10  # relative: eigenvalues of H above −PSD_TOL·max|eig| are taken as ≥ 0
+
+
+def cost(
+    src: SystemSource,
+    sym: Symbols,
+    col: Collector,
+    const_values: Mapping[sympy.Symbol, float],
+    compiled: Callable[..., Compiled],
+) -> tuple[tuple[tuple[float, ...], ...] | None, Any]:
+    """(H, l) of the cost (module docstring); H None for an LP. Default cost: ‖u‖²."""
+    key = f"{src.key}.cost"
+    if src.cost is None:
+        expr = sum((u**2 for u in sym.inputs), sympy.Integer(0))
+    else:
+        expr = col.parse(key, src.cost, sym.table(inputs=True))
+        if expr is None:
+            return None, (0.0,) * len(sym.inputs)
+    try:
+        degree = sympy.Poly(expr, *sym.inputs).total_degree()
+    except sympy.PolynomialError:
+        col.problems.append(f"{key}: must be a polynomial of degree at most 2 in the inputs")
+        return None, (0.0,) * len(sym.inputs)
+    if degree > 2:
+        col.problems.append(
+            f"{key}: has degree {degree} in the inputs; a QP cost is at most quadratic in u"
+        )
+        return None, (0.0,) * len(sym.inputs)
+    H = sympy.hessian(expr, sym.inputs)
+    moving = set().union(*(e.free_symbols for e in H)) & {sym.t, *sym.states}
+    if moving:
+        names = ", ".join(sorted(str(s) for s in moving))
+        col.problems.append(
+            f"{key}: the quadratic part in u must not depend on t or the state (it depends on "
+            f"{names})"
+        )
+        return None, (0.0,) * len(sym.inputs)
+    entries = [_number(e, const_values) for e in H]
+    if any(v is None or not np.isfinite(v) for v in entries):
+        col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS} (its quadratic part in u)")
+        return None, (0.0,) * len(sym.inputs)
+    Hn = np.array(entries, dtype=float).reshape(H.shape)
+    eig = np.linalg.eigvalsh(0.5 * (Hn + Hn.T)) if Hn.size else np.zeros(0)
+    if eig.size and eig.min() < -PSD_TOL * max(1.0, np.abs(eig).max()):
+        col.problems.append(
+            f"{key}: is not convex in the inputs (its Hessian has eigenvalue {eig.min():.3g})"
+        )
+        return None, (0.0,) * len(sym.inputs)
+    at_zero = {u: 0 for u in sym.inputs}
+    lin = [sympy.diff(expr, u).subs(at_zero) for u in sym.inputs]
+    hessian = None if not Hn.any() else tuple(tuple(float(v) for v in row) for row in Hn)
+    if all(not (e.free_symbols & {sym.t, *sym.states}) for e in lin):
+        linear = [_number(e, const_values) for e in lin]
+        if any(v is None or not np.isfinite(v) for v in linear):
+            col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS} (its linear part in u)")
+            return None, (0.0,) * len(sym.inputs)
+        return hessian, tuple(float(v) for v in linear)
+    fn = compiled(lin)
+    consts = tuple(const_values.values())
+
+    def linear_cost(t: Any, x: Any) -> Any:
+        return np.stack(fn(t, x, None, consts), -1)
+
+    return hessian, linear_cost
+
+
+def bounds(
+    src: SystemSource,
+    sym: Symbols,
+    col: Collector,
+    compiled: Callable[..., Compiled],
+    consts: tuple[float, ...],
+) -> tuple[BoundRow, ...]:
+    """Bound rows of ``{input: (lo, hi)}``: numbers as numbers (±inf: no row), expressions in
+    t, x and the constants compiled."""
+    names = sym.table(inputs=False)
+    rows: list[BoundRow] = []
+    given = {name: (lo, hi) for name, lo, hi in src.bounds}
+    for j, name in enumerate(src.inputs):
+        if name not in given:
+            continue
+        for side, value, index in (("max", given[name][1], 1), ("min", given[name][0], 0)):
+            if not isinstance(value, str):
+                if (side == "max" and value == np.inf) or (side == "min" and value == -np.inf):
+                    continue
+                rows.append(BoundRow(j, name, side, float(value)))
+                continue
+            expr = col.parse(f"{src.bounds_key}.{name}.{index}", value, names)
+            if expr is None:
+                continue
+            if not expr.free_symbols & {sym.t, *sym.states}:
+                number = _number(expr, dict(zip(sym.constants, consts, strict=True)))
+                if number is None:
+                    key = f"{src.bounds_key}.{name}.{index}"
+                    col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS}")
+                    continue
+                if not (
+                    (side == "max" and number == np.inf) or (side == "min" and number == -np.inf)
+                ):
+                    rows.append(BoundRow(j, name, side, number))
+                continue
+            rows.append(BoundRow(j, name, side, ExpressionBound(compiled([expr]), consts)))
+    return tuple(rows)
+
+
+NOT_FINITE_WITH_CONSTANTS = "is not a real number with the constants' values (e.g. 1/M with M = 0)"
+
+
+def _number(expr: sympy.Expr, const_values: Mapping[sympy.Symbol, float]) -> float | None:
+    """The value of an expression free of t and x with the constants' values: a float (±inf
+    included), or None when it is not real (complex, NaN, undefined such as 1/0)."""
+    value = sympy.sympify(expr).subs(dict(const_values))
+    try:
+        number = complex(value.evalf())
+    except (TypeError, ValueError, ArithmeticError):
+        return None
+    if number.imag != 0 or np.isnan(number.real):
+        return None
+    return float(number.real)
+
+
+__all__ = ["NOT_FINITE_WITH_CONSTANTS", "bounds", "cost"]

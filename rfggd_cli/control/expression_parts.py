@@ -1,0 +1,96 @@
+r"""The pieces of a scenario made from compiled expressions: dynamics, certificates, reward, bounds.
+
+They are the same kinds of pieces as a hand-written scenario's (:mod:`rfggd_cli.control.dynamics`,
+:mod:`rfggd_cli.control.certificates`), so that the CBF-CLF-QP assembly, the rollout and the
+sensitivities are the same code for both. Each holds its constants ``consts`` (floats, or (K,)
+arrays for K Monte Carlo samples at once).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rfggd_cli.control.certificates import Certificate
+from rfggd_cli.control.compiled import Compiled
+from rfggd_cli.control.dynamics import ControlAffine
+from rfggd_cli.control.xp import as_time
+
+
+@dataclass(frozen=True, eq=False)
+class ExpressionDynamics(ControlAffine):
+    """ẋ = f(t, x) + g(t, x) u from compiled expressions, with constants ``consts``."""
+
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    f_fn: Compiled
+    g_fn: Compiled
+    consts: tuple[float, ...]
+
+    @property
+    def n_x(self) -> int:  # type: ignore[override]
+        return len(self.state_names)
+
+    @property
+    def n_u(self) -> int:  # type: ignore[override]
+        return len(self.input_names)
+
+    def f(self, t: Any, x: Any) -> Any:
+        return np.stack(self.f_fn(t, x, None, self.consts), -1)
+
+    def g(self, t: Any, x: Any) -> Any:
+        flat = np.stack(self.g_fn(t, x, None, self.consts), -1)
+        return flat.reshape(*flat.shape[:-1], self.n_x, self.n_u)
+
+
+@dataclass(frozen=True, eq=False)
+class ExpressionCertificate(Certificate):
+    """A barrier or Lyapunov function from expressions: ``value`` is h(t, x) (or V), the row
+    uses ψ (ψ_{r−1} of a high-order barrier) compiled as [ψ, ∂ψ/∂t, ∇ₓψ] in (t, x, θ)."""
+
+    name: str
+    param: str
+    lower_params: tuple[str, ...]  # p₁ … p_{r−1} of a high-order barrier
+    relative_degree: int
+    value_fn: Compiled
+    row_fn: Compiled
+    consts: tuple[float, ...]
+    class_k: str = "linear"
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        return (*self.lower_params, self.param)
+
+    def value(self, t: Any, x: Any) -> Any:
+        return self.value_fn(t, x, None, self.consts)[0]
+
+    def value_and_grads(self, t: Any, x: Any, theta: Any = None) -> tuple[Any, Any, Any]:
+        out = self.row_fn(t, x, theta, self.consts)
+        return out[0], out[1], np.stack(out[2:], -1)
+
+
+@dataclass(frozen=True, eq=False)
+class ExpressionReward:
+    """r(t, x, u) from a compiled expression; x (B, n_x), u (B, n_u) -> (B,)."""
+
+    fn: Compiled
+    consts: tuple[float, ...]
+
+    def __call__(self, t: Any, x: Any, u: Any) -> Any:
+        return self.fn(t, np.concatenate([x, u], axis=-1), None, self.consts)[0]
+
+
+@dataclass(frozen=True, eq=False)
+class ExpressionBound:
+    """A bound u_lo(t, x) or u_hi(t, x) from a compiled expression."""
+
+    fn: Compiled
+    consts: tuple[float, ...]
+
+    def __call__(self, t: Any, x: Any) -> Any:
+        return self.fn(t, x, None, self.consts)[0] + 0.0 * as_time(t, x)
+
+
+__all__ = ["ExpressionBound", "ExpressionCertificate", "ExpressionDynamics", "ExpressionReward"]

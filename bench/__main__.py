@@ -522,8 +522,8 @@ def bench_expression_systems(rows):
     import dataclasses
     from pathlib import Path
 
+    from rfggd_cli.closed_loop import rollout
     from rfggd_cli.config import load_config
-    from rfggd_cli.rollout import rollout
     from rfggd_cli.scenarios import build_scenario
 
     configs = Path(__file__).resolve().parents[1] / "configs"

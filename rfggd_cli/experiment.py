@@ -32,6 +32,7 @@ from rfggd_cli.adapt.method import Problem, make_method, run_method
 from rfggd_cli.adapt.rfggd import AdaptResult, adapt_result
 from rfggd_cli.adapt.robust import RobustResult, RobustRFGGD
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
+from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.config import ExperimentConfig, dump_config_yaml
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.errors import ConfigError
@@ -40,7 +41,6 @@ from rfggd_cli.grid import parameter_heatmap
 from rfggd_cli.metrics import adaptation_metrics, reward_mean, rollout_metrics
 from rfggd_cli.online import run_online
 from rfggd_cli.progress import SILENT, Progress
-from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.rundir import (
     CONFIG,
     HEATMAP,

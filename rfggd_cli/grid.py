@@ -31,6 +31,7 @@ import numpy as np
 
 from rfggd_cli.artifacts import format_cell
 from rfggd_cli.chunks import Rows
+from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.config import (
     ExperimentConfig,
     SweepConfig,
@@ -42,7 +43,6 @@ from rfggd_cli.config import (
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.online import run_online
 from rfggd_cli.qp.status import QPStatus
-from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.scenarios import build_scenario
 
 PARAMETER_MAP = (0.05, 60)  # the iterates' background: from 0.05 to the parameter bound, 60 points

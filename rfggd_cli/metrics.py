@@ -14,8 +14,8 @@ import numpy as np
 
 from rfggd_cli.adapt.assess import limiting_at_failure
 from rfggd_cli.adapt.rfggd import AdaptResult
+from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.control.scenario import Scenario
-from rfggd_cli.rollout import Rollout
 from rfggd_cli.rundir import metrics_header
 
 

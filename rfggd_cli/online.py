@@ -23,7 +23,7 @@ H = 0 means constant parameters (no adaptation). The trust radius persists acros
 **Look-aheads are reused.** θ_{k+1} was rolled out from x_k (the look-ahead of step 1, or the
 candidate that was accepted), so u_k is that rollout's first input, x_{k+1} its second state,
 and its steps 1 … H − 1 are the first H − 1 steps of the look-ahead of step k + 1: that one
-costs a single new step (:func:`~rfggd_cli.rollout.shift_lookahead`) instead of H, and the true
+costs a single new step (:func:`~rfggd_cli.closed_loop.shift_lookahead`) instead of H, and the true
 step costs nothing. Times are computed from the absolute step index (``k0``), so the reused
 look-ahead is bit for bit the one a fresh rollout gives (tested). What remains per control step
 is the sensitivity pass, the direction LP and the candidates' batched rollout.
@@ -40,9 +40,9 @@ from rfggd_cli.adapt.rfggd import RFGGD
 from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import rank_key, sobol_starts
 from rfggd_cli.adapt.trust_region import next_radius
+from rfggd_cli.closed_loop import Rollout, rollout, shift_lookahead
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.progress import SILENT, Progress
-from rfggd_cli.rollout import Rollout, rollout, shift_lookahead
 
 MAX_TRIES = 3  # radii evaluated per verified step (one batched rollout)
 
@@ -151,7 +151,7 @@ def adapt_once(
     assessment of the returned θ's look-ahead from x_k, or None when it was not rolled out).
 
     ``ahead``: θ's look-ahead from x_k when the last step already holds it (shifted by
-    :func:`~rfggd_cli.rollout.shift_lookahead`), so it is not rolled out again."""
+    :func:`~rfggd_cli.closed_loop.shift_lookahead`), so it is not rolled out again."""
     s = opt.settings
     if ahead is not None and np.array_equal(ahead.theta[0], theta):
         cur = assess_rollout(opt.scenario, ahead, opt.steps)[0]

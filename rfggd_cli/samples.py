@@ -13,7 +13,7 @@ Sample i is drawn from its own generator ``numpy.random.default_rng([seed, i])``
 the model's order, then x₀, then the noise sequence), so a sample is the same whatever batch,
 chunk or worker draws it. With point ranges and σ = 0 every sample is the nominal system, bit for
 bit. :func:`rollout_samples` rolls one θ (or one θ per sample) out on every sample in one batched
-rollout, the time to unsafety tracked (:func:`rfggd_cli.rollout.rollout` with ``truth``,
+rollout, the time to unsafety tracked (:func:`rfggd_cli.closed_loop.rollout` with ``truth``,
 ``noise`` and ``safety``); :func:`representative_index` picks the sample that stands for a set
 (its worst, or a quantile, in an order the caller gives).
 """
@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.control.scenario import Scenario
-from rfggd_cli.rollout import Rollout, rollout
 
 Truth = Callable[[np.ndarray], Scenario]  # cells (indices into a batch) -> their true system
 

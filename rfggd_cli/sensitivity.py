@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.complex_step import jacobians
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp import kkt
-from rfggd_cli.rollout import Rollout
 
 
 @dataclass

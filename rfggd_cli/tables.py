@@ -24,9 +24,9 @@ import numpy as np
 
 from rfggd_cli.adapt.assess import limiting_at_failure
 from rfggd_cli.adapt.method import Candidate
+from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp.status import QPStatus
-from rfggd_cli.rollout import Rollout
 
 Table = tuple[list[str], list[list]]
 

@@ -13,9 +13,9 @@ from typer.testing import CliRunner
 from rfggd_cli.adapt.rfggd import RFGGD
 from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.cli import app
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config, parse_config
 from rfggd_cli.experiment import run_experiment
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.scenarios.car import car_scenario
 from tests.paths import CONFIGS

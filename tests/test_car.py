@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import parse_config
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.car import car_scenario, max_feasible_steps
 from rfggd_cli.sweep import run_sweep
 from tests.car_recursion import car_time_to_infeasibility

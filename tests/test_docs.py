@@ -39,6 +39,34 @@ def test_python_md_runs_block_by_block_and_prints_what_it_says(monkeypatch):
     assert "constant 0 91 1.0\nrandom 0 142 30.0\nrandom 1 142 30.0\nrfggd 0 142 12.0\n" in out
 
 
+def test_python_md_imports_only_the_public_api():
+    """Every rfggd import of python.md is from ``rfggd_cli`` itself, and names ``__all__``."""
+    import rfggd_cli
+
+    imports = [
+        line
+        for code in blocks("python.md", "python")
+        for line in code.splitlines()
+        if re.match(r"(from|import) rfggd_cli", line)
+    ]
+    assert imports, "python.md shows no import of rfggd: the test proves nothing"
+    for line in imports:
+        match = re.fullmatch(r"from rfggd_cli import (.+)", line)
+        assert match, line
+        names = [name.strip() for name in match.group(1).split(",")]
+        assert set(names) <= set(rfggd_cli.__all__), line
+
+
+def test_the_public_api_names_what_its_modules_define_and_imports_nothing_heavy():
+    import rfggd_cli
+
+    for name in rfggd_cli.__all__:
+        assert getattr(rfggd_cli, name).__name__ == name, name
+    from tests.test_imports import loaded_after
+
+    assert loaded_after("import rfggd_cli") == set()
+
+
 def test_scenarios_md_yaml_system_validates_prints_the_documented_rows_and_runs(tmp_path):
     cart = tmp_path / "cart.yaml"
     cart.write_text(blocks("scenarios.md", "yaml")[0])

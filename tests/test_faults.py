@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 import yaml
 
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import parse_config
 from rfggd_cli.grid import summary
 from rfggd_cli.qp.status import QPStatus
-from rfggd_cli.rollout import rollout
 from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios.car import car_scenario
 from rfggd_cli.sweep import run_sweep

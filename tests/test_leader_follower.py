@@ -12,8 +12,8 @@ from typer.testing import CliRunner
 from rfggd_cli.adapt import AdaptSettings
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.cli import app
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.online import run_online
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
 
 LF = Path(__file__).resolve().parents[1] / "configs" / "leader_follower.yaml"

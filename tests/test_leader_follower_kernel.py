@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config
 from rfggd_cli.control.scenario import with_margin
 from rfggd_cli.online import run_online
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
 from rfggd_cli.scenarios import build_scenario
 

@@ -8,8 +8,8 @@ import pytest
 
 import rfggd_cli.online as online
 from rfggd_cli.adapt.settings import AdaptSettings
+from rfggd_cli.closed_loop import rollout, shift_lookahead
 from rfggd_cli.config import load_config
-from rfggd_cli.rollout import rollout, shift_lookahead
 from rfggd_cli.scenarios import build_scenario
 from tests.paths import CONFIGS
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.qp import solve_qp
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.car import car_scenario
 from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
 from rfggd_cli.sensitivity import rollout_jacobians

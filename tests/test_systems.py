@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.sensitivity import rollout_jacobians
 from rfggd_cli.sweep import run_sweep

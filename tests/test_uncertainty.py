@@ -28,10 +28,10 @@ from rfggd_cli.adapt.robust import (
 )
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.cli import app
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import config_to_dict, load_config, parse_config
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.robustness import failure_cdfs
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.uncertainty import auto_workers, run_robustness
 from tests.paths import CONFIGS

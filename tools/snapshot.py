@@ -104,7 +104,8 @@ def _mask_csv(text: str) -> str:
 
 
 def _cells(line: str) -> list[str]:
-    return line.strip().strip("|").split("|")
+    """The cells of a Markdown table row (an escaped ``\\|`` is part of a cell)."""
+    return re.split(r"(?<!\\)\|", line.strip()[1:-1])
 
 
 def _mask_text(text: str) -> str:

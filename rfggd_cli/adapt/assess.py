@@ -55,10 +55,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp.diagnose import diagnose_arrays
 from rfggd_cli.qp.status import QPStatus
-from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.sensitivity import RolloutJacobians, rollout_jacobians
 
 # relative rounding allowance when comparing reward sums of two rollouts (Case 1 acceptance)

@@ -42,8 +42,8 @@ from rfggd_cli.adapt.registry import make_method as make_method
 from rfggd_cli.adapt.registry import register_method as register_method
 from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import RATE_FLOOR
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.control.scenario import Scenario
-from rfggd_cli.rollout import rollout
 from rfggd_cli.sensitivity import rollout_jacobians
 
 SENSITIVITY_COST = 1.0  # rollouts a sensitivity pass is worth, unless measured

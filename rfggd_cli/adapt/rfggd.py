@@ -56,8 +56,8 @@ from rfggd_cli.adapt.trust_region import (
     next_radius,
     stop_reason,
 )
+from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.control.scenario import Scenario
-from rfggd_cli.rollout import Rollout
 
 
 @dataclass

@@ -56,10 +56,12 @@ from rfggd_cli.adapt.method import Candidate
 from rfggd_cli.adapt.settings import AdaptSettings, RobustSettings
 from rfggd_cli.adapt.starts import sobol_starts
 from rfggd_cli.adapt.trust_region import STOP_ITERATIONS, backtrack, next_radius, stop_reason
+from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.samples import (
     SampleModel,
     Samples,
+    Truth,
     draw,
     representative_index,
     rollout_samples,
@@ -159,7 +161,7 @@ def robust_better(new: RobustAssessment, old: RobustAssessment, steps: int) -> b
 
 
 def sample_events(
-    scenario: Any, truth: Any, roll: Any, per: list[Assessment], steps: int
+    scenario: Scenario, truth: Truth | None, roll: Rollout, per: list[Assessment], steps: int
 ) -> list[Event]:
     """Every sample's event from a rollout with ``safety`` (and ``record``)."""
     out = []

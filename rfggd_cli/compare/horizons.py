@@ -16,12 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.config import ExperimentConfig, config_to_dict, parse_config
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.online import run_online
 from rfggd_cli.progress import SILENT, Progress
-from rfggd_cli.rollout import Rollout, rollout
 from rfggd_cli.tables import Table, trajectory_table
 
 COLUMNS = ["horizon", "feasible_steps", "reward_sum", "reward_mean", "min_barrier", "wall_seconds"]

@@ -178,7 +178,7 @@ def compare_methods(
     return MethodsResult(rows, traces, table, metrics)
 
 
-def write_methods(out_dir: Path, result: MethodsResult, scenario: Any) -> list[Path]:
+def write_methods(out_dir: Path, result: MethodsResult, scenario: Scenario) -> list[Path]:
     """compare.csv, best_so_far.csv and compare.md into ``out_dir``; returns the paths."""
     columns = COLUMNS + [f"theta_{n}" for n in scenario.param_names]
     write_csv_atomic(out_dir / COMPARE, columns, [[r[c] for c in columns] for r in result.rows])

@@ -21,6 +21,7 @@ import numpy as np
 from pydantic import Field, StrictFloat, field_validator
 
 from rfggd_cli.config.base import ConfigModel
+from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.spec import Figure, ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP, bound_rows
 from rfggd_cli.control.certificates import AffineBarrier
@@ -73,7 +74,7 @@ def max_feasible_steps(c: float, dt: float) -> int:
     return int(np.floor(1.0 / ((1.0 - c) * dt) + FLOOR_TOL))
 
 
-def build(config: Any) -> Scenario:
+def build(config: ExperimentConfig) -> Scenario:
     """The car scenario of a validated config."""
     block: CarConfig = config.block
     c, dt = block.c, config.dt

@@ -29,6 +29,7 @@ import numpy as np
 from pydantic import Field, StrictFloat, field_validator, model_validator
 
 from rfggd_cli.config.base import ConfigModel, NonNegFloat, PositiveFloat
+from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.spec import Figure, ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP, bound_rows
 from rfggd_cli.control.certificates import (
@@ -88,7 +89,7 @@ def _compiled_rows() -> Any:
     return leader_follower_kernel.step_data
 
 
-def build(config: Any) -> Scenario:
+def build(config: ExperimentConfig) -> Scenario:
     """The leader-follower scenario of a validated config."""
     block: LeaderFollowerConfig = config.block
     s_min, s_max = block.s_min, block.s_max

@@ -29,6 +29,7 @@ import numpy as np
 from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr
 
 from rfggd_cli.config.base import ConfigModel, Expression
+from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.spec import ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
 from rfggd_cli.control.scenario import Scenario, rate_bounds
@@ -164,7 +165,7 @@ def _compiled(key: str) -> CompiledSystem:
     return compile_system(_source(block, bounds))
 
 
-def compiled_system(config: Any) -> CompiledSystem:
+def compiled_system(config: ExperimentConfig) -> CompiledSystem:
     """The compiled system of a config (cached by everything but x₀); raises ConfigError."""
     from rfggd_cli.control.symbolic import SystemErrors
 
@@ -182,7 +183,7 @@ def compiled_system(config: Any) -> CompiledSystem:
         raise ConfigError(exc.problems) from None
 
 
-def build(config: Any) -> Scenario:
+def build(config: ExperimentConfig) -> Scenario:
     """The numerical scenario of a validated ``scenario: system`` config."""
     system = compiled_system(config)
     block: SystemConfig = config.block
@@ -247,7 +248,7 @@ class SystemSpec(ScenarioWithConstants):
             reward = dataclasses.replace(reward, **swap)
         return dataclasses.replace(scenario, controller=ctrl, reward=reward)
 
-    def problems(self, config: Any) -> list[str]:
+    def problems(self, config: ExperimentConfig) -> list[str]:
         """Names and shapes, then every expression parses and derives, and nothing is NaN or
         inf at x₀."""
         structure = _structure_problems(config.block)
@@ -265,7 +266,7 @@ class SystemSpec(ScenarioWithConstants):
             for key in nonfinite_at(system, 0.0, np.array(config.block.x0, dtype=float), theta)
         ]
 
-    def describe(self, config: Any) -> list[str]:
+    def describe(self, config: ExperimentConfig) -> list[str]:
         """The derived QP rows, G z ≤ h with z = (u, δ): what the expressions became."""
         system = compiled_system(config)
         block: SystemConfig = config.block

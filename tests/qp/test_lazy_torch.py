@@ -18,7 +18,7 @@ def test_numpy_level_modules_do_not_import_torch():
     out = _run(
         """
         import sys
-        import rfggd_cli.rollout
+        import rfggd_cli.closed_loop
         import rfggd_cli.adapt.rfggd
         from rfggd_cli.qp import diagnose_arrays, solve_arrays
         import numpy as np

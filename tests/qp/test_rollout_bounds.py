@@ -8,8 +8,8 @@ import dataclasses
 
 import numpy as np
 
+from rfggd_cli.closed_loop import rollout
 from rfggd_cli.control.cbf_clf_qp import BoundRow
-from rfggd_cli.rollout import rollout
 from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
 
 

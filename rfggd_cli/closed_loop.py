@@ -1,4 +1,4 @@
-r"""Closed-loop rollout graph: u_k = π_QP(t_k, x_k; θ), x_{k+1} = x_k + Δt (f + g u_k).
+r"""The closed loop over a horizon: u_k = π_QP(t_k, x_k; θ), x_{k+1} = x_k + Δt (f + g u_k).
 
 A rollout over ``steps`` steps records, per step k = 0 … steps−1 (t_k = t₀ + kΔt):
 the state x_k, the QP solution z_k = (u_k, δ_k) with multipliers, the constraint data, the

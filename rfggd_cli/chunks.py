@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from rfggd_cli import cluster
 from rfggd_cli.artifacts import record_artifact, write_json_atomic, write_text_atomic
 from rfggd_cli.errors import ConfigError
 
@@ -46,6 +47,18 @@ def lines(rows: Sequence[Sequence[str]]) -> str:
 def digest(data: Any) -> str:
     """sha256 of JSON data (keys sorted)."""
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def stored_plan(directory: Path, work: str) -> Any:
+    """The plan a chunk directory holds (None if none); ConfigError if it cannot be read
+    (``work``: what the job is called in the message)."""
+    path = Path(directory) / PLAN_FILE
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        raise ConfigError(f"{path}: unreadable {work} plan; rerun with --overwrite") from None
 
 
 class ChunkStore:
@@ -74,14 +87,7 @@ class ChunkStore:
 
     def _stored_plan(self) -> Any:
         assert self.directory is not None
-        path = self.directory / PLAN_FILE
-        if not path.exists():
-            return None
-        try:
-            return json.loads(path.read_text())
-        except (OSError, ValueError):
-            problem = f"{path}: unreadable {self.work} plan; rerun with --overwrite"
-            raise ConfigError(problem) from None
+        return stored_plan(self.directory, self.work)
 
     def open(self, *, resume: bool = False) -> None:
         """Start the work, or with ``resume`` continue it from the chunks on disk: those of this
@@ -185,8 +191,6 @@ def compute_chunks(
         return
     if not todo:  # a resumed job with every chunk on disk: no cluster to start
         return
-    from rfggd_cli.cluster import run_tasks
-
     if split is None:  # every chunk one task
         split = lambda i, n: [task_args(i)]  # noqa: E731
     parts: dict[int, dict[int, Rows]] = {}
@@ -205,7 +209,7 @@ def compute_chunks(
             del parts[i]
             finish(i, [row for k in sorted(got) for row in got[k]])
 
-    run_tasks(task, tasks_for, piece_done, scheduler=scheduler, workers=workers, name=name)
+    cluster.run_tasks(task, tasks_for, piece_done, scheduler=scheduler, workers=workers, name=name)
 
 
 __all__ = [
@@ -220,4 +224,5 @@ __all__ = [
     "pieces",
     "split",
     "split_tasks",
+    "stored_plan",
 ]

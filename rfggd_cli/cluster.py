@@ -25,6 +25,7 @@ from contextlib import ExitStack
 from typing import Any
 
 from rfggd_cli.errors import ConfigError
+from rfggd_cli.qp import threads
 
 START_METHOD_KEY = "distributed.worker.multiprocessing-method"
 
@@ -41,7 +42,7 @@ def local_start_method() -> str:
     else ``fork`` on Linux when numba's threading layer is fork-safe (this package's
     ``workqueue`` unless ``NUMBA_THREADING_LAYER`` names another), and ``spawn`` otherwise
     (macOS system libraries are not fork-safe; Windows has no fork)."""
-    import dask
+    import dask  # Dask: only where a cluster is used
 
     named = dask.config.get(START_METHOD_KEY, None, config=dask.config.collect())
     if named:
@@ -68,7 +69,7 @@ def run_tasks(
     completes. ``tasks`` may be a function of the cluster's worker threads (counted once
     connected), for work that is split to keep every worker busy. ConfigError if the scheduler
     is not there."""
-    import dask
+    import dask  # Dask: only where a cluster is used
     from dask.distributed import Client, LocalCluster, as_completed
 
     run_id = uuid.uuid4().hex  # task keys unique across clients sharing a scheduler
@@ -79,8 +80,6 @@ def run_tasks(
             except (OSError, TimeoutError) as exc:
                 raise ConfigError(f"--scheduler: cannot reach {scheduler}: {exc}") from None
         else:
-            from rfggd_cli.qp import threads
-
             # for the cluster's whole life: a worker restarted after a loss starts the same way
             stack.enter_context(dask.config.set({START_METHOD_KEY: local_start_method()}))
             # the workers share the cores: each batches on its share (inherited when forked,

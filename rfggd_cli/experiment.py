@@ -11,12 +11,13 @@ One function per ``adaptation.mode`` computes the closed loop:
   (H = ``horizon``; H = 0 keeps θ constant), and beside it the same run with constant θ₀
   (``trajectory_initial.csv``) for the comparison figure and animation;
 
-then robust RFGGD (``adaptation.robust``) and a Monte Carlo evaluation (an uncertainty block,
-:mod:`rfggd_cli.uncertainty`) when configured, and :func:`write_run` writes the directory
-(DESIGN.md §6): config.yaml first, trajectory.csv (+ trajectory_initial.csv, iterations.csv,
-and heatmap.csv for a two-parameter offline adaptation: the map behind the iterates,
-:func:`rfggd_cli.grid.parameter_heatmap`), robustness.csv, figures, metrics.json last.
-``wall_seconds`` counts the computation and CSV writing, not figure drawing.
+then robust RFGGD (``adaptation.robust``) when configured, and :func:`write_run` writes the
+directory (README, "a run directory"): config.yaml first, trajectory.csv (+
+trajectory_initial.csv, iterations.csv, and heatmap.csv for a two-parameter offline
+adaptation: the map behind the iterates, :func:`rfggd_cli.grid.parameter_heatmap`,
+robust_iterations.csv); then a Monte Carlo evaluation (an uncertainty block,
+:mod:`rfggd_cli.uncertainty`) writes robustness.csv, and the directory is closed: figures,
+metrics.json last. ``wall_seconds`` counts the computation and CSV writing, not figure drawing.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ from rfggd_cli.rundir import (
 )
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.tables import Table, iterations_table, trajectory_table
-from rfggd_cli.uncertainty import run_robustness
+from rfggd_cli.uncertainty import check_resumable, run_robustness
 
 
 @dataclass
@@ -214,9 +215,9 @@ def closed_loop(
 ) -> ClosedLoop:  # fmt: skip
     """The closed loop of the config's adaptation mode (module docstring)."""
     a = config.adaptation
-    if a.uses_rfggd() and a.mode == "online":
+    if a.is_online():
         return run_online_mode(config, scenario, progress=progress, companion=companion)
-    if a.method not in ("none", "constant"):
+    if not a.is_constant():
         return run_offline(config, scenario, progress=progress)
     return run_constant(config, scenario)
 
@@ -301,13 +302,16 @@ def run_experiment(
 
 
 def _check_resume(out_dir: Path, config: ExperimentConfig) -> None:
-    """A run is resumed only into a directory of the same config (its chunks are reused)."""
+    """A run is resumed only into a directory of the same config whose Monte Carlo chunks can
+    be read (they are reused); checked before anything is computed or written."""
     path = out_dir / CONFIG
     if path.is_file() and path.read_text(encoding="utf-8") != dump_config_yaml(config):
         raise ConfigError(
             f"{out_dir}: --resume: this directory holds a run of a different config; rerun "
             "with --overwrite or another --out"
         )
+    if config.uncertainty is not None:
+        check_resumable(out_dir)
 
 
 def _robustness_metrics(metrics: dict[str, Any], found: Any, *, written: bool) -> None:

@@ -4,7 +4,7 @@ A fresh ``rfggd run`` spends ~0.45 s importing matplotlib and the figure modules
 nothing the computation produces. On a machine with a second core that time can overlap the
 computation: the command forks a **figure process** before it starts computing. The child
 imports :mod:`rfggd_cli.plots` at once, then waits. The figures are drawn in waves, by the code
-in-process drawing runs (:func:`rfggd_cli.plots.redraw.redraw_ready`): once the trajectory and
+in-process drawing runs (:func:`rfggd_cli.plots.families.redraw_ready`): once the trajectory and
 iteration CSVs of a run are written, :meth:`FigureProcess.early` hands the child the directory,
 the metrics and the artifacts still to come (``pending``: the companion heatmap, Monte Carlo
 tables), and it draws the figures that read none of them while the command computes the rest;
@@ -53,6 +53,8 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any, NoReturn
 
+from rfggd_cli.figure_records import adopt_drawn, drawn_records
+
 # the figure processes of this process, closed in a process forked from it (module docstring)
 _LIVE: weakref.WeakSet[FigureProcess] = weakref.WeakSet()
 
@@ -94,13 +96,13 @@ def can_fork() -> bool:
 
 
 class InProcessFigures:
-    """Figures drawn in this process, all at the end (:func:`rfggd_cli.plots.redraw`)."""
+    """Figures drawn in this process, all at the end (:func:`rfggd_cli.plots.families`)."""
 
     def early(self, run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None:
         """Nothing yet: every figure is drawn by :meth:`final`."""
 
     def final(self, run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
-        from rfggd_cli.plots.redraw import redraw  # matplotlib: only where figures are drawn
+        from rfggd_cli.plots.families import redraw  # matplotlib: only where figures are drawn
 
         return redraw(run_dir, metrics)
 
@@ -141,10 +143,10 @@ class FigureProcess:
 
     def early(self, run_dir: Path, metrics: Mapping[str, Any], pending: Sequence[str]) -> None:
         """Let the child draw now the figures of ``run_dir`` that read none of ``pending``
-        (artifacts the command writes later); the rest follow at :meth:`redraw`. ``metrics``
+        (artifacts the command writes later); the rest follow at :meth:`final`. ``metrics``
         must be final for the figures drawn now."""
         if self._request is not None:
-            with suppress(OSError):  # EPIPE: the child is gone, redraw() draws in-process
+            with suppress(OSError):  # EPIPE: the child is gone, final() draws in-process
                 _send(self._request, ("wave", str(run_dir), dict(metrics), tuple(pending)))
 
     def final(self, run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
@@ -172,8 +174,6 @@ class FigureProcess:
         if not isinstance(reply, tuple) or len(reply) != 2 or reply[0] != "figures":
             return None
         paths, records = reply[1]
-        from rfggd_cli.figure_records import adopt_drawn
-
         adopt_drawn(records)
         return [Path(path) for path in paths]
 
@@ -196,13 +196,12 @@ class FigureProcess:
 
 def _serve(request: int, answer: int) -> NoReturn:
     """The child: import the figure modules, then draw the waves of one directory as they are
-    asked for (:func:`rfggd_cli.plots.redraw.redraw_ready`), answer after the final one, exit.
+    asked for (:func:`rfggd_cli.plots.families.redraw_ready`), answer after the final one, exit.
     A failed wave draws nothing more: the answer says so and the command draws in-process."""
     status = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        from rfggd_cli.figure_records import drawn_records
-        from rfggd_cli.plots.redraw import has_artifacts, redraw_ready
+        from rfggd_cli.plots.families import has_artifacts, redraw_ready  # the point: matplotlib
 
         done: set[int] = set()
         drew: list[tuple[int, list[Path]]] = []

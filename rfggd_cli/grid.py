@@ -76,10 +76,9 @@ def heatmap_columns(config: ExperimentConfig, scenario: Scenario) -> list[str]:
     ]
 
 
-def is_online(config: ExperimentConfig) -> bool:
+def cell_adapts(config: ExperimentConfig) -> bool:
     """Whether a cell runs the adaptive closed loop (online RFGGD with a look-ahead H > 0)."""
-    a = config.adaptation
-    return a.uses_rfggd() and a.mode == "online" and a.horizon > 0
+    return config.adaptation.is_online() and config.adaptation.horizon > 0
 
 
 def summary(roll: Rollout, b: int, has_reward: bool) -> tuple:
@@ -134,12 +133,12 @@ def evaluate_cells(
     for pos, (cfg, sc, _) in enumerate(cells):
         structure = (sc.controller, cfg.dt, cfg.steps, sc.t0, cfg.controller.backend,
                      type(sc.reward), repr(sc.reward))  # fmt: skip
-        groups.setdefault((pos,) if is_online(cfg) else structure, []).append(pos)
+        groups.setdefault((pos,) if cell_adapts(cfg) else structure, []).append(pos)
     out: list[list[str] | None] = [None] * len(values)
     for members in groups.values():
         cfg, sc, _ = cells[members[0]]
         thetas = np.stack([cells[m][2] for m in members])
-        if is_online(cfg):
+        if cell_adapts(cfg):
             res = run_online(sc, cfg.steps, cfg.adaptation.horizon, cfg.adapt_settings(),
                              theta0=thetas[0])  # fmt: skip
             summaries = [summary(res.roll, 0, sc.reward is not None)]
@@ -202,12 +201,12 @@ def parameter_heatmap(
 
 
 __all__ = [
+    "cell_adapts",
     "cell_values",
     "chunk_task",
     "evaluate_cells",
     "grid",
     "heatmap_columns",
-    "is_online",
     "parameter_heatmap",
     "summary",
 ]

@@ -1,4 +1,4 @@
-"""What ``metrics.json`` holds about a closed loop and an adaptation (the artifact contract).
+"""What a run's ``metrics.json`` holds about its closed loop and its adaptation.
 
 Every ``metrics.json`` begins with :func:`rfggd_cli.rundir.metrics_header`; a run's then holds
 :func:`rollout_metrics` (the closed loop it ran) and, for an offline adaptation,
@@ -8,18 +8,20 @@ Every ``metrics.json`` begins with :func:`rfggd_cli.rundir.metrics_header`; a ru
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rfggd_cli.adapt.assess import limiting_at_failure
-from rfggd_cli.adapt.rfggd import AdaptResult
 from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.rundir import metrics_header
 
+if TYPE_CHECKING:  # the type of an offline adaptation's result; RFGGD's module brings Clarabel
+    from rfggd_cli.adapt.rfggd import AdaptResult
 
-def scenario_names(scenario: Scenario) -> dict[str, list[str]]:
+
+def name_lists(scenario: Scenario) -> dict[str, list[str]]:
     """The names the generic figures draw by: states, inputs and certificates."""
     return {
         "states": list(scenario.dynamics.state_names),
@@ -35,8 +37,7 @@ def rollout_metrics(
     ``roll``): time to infeasibility, feasibility, parameters, names, reward, the limiting rows
     of the failing step and the scenario's info."""
     tti = int(roll.time_to_infeasibility[0])
-    rewards = roll.rewards[:tti, 0]
-    has_reward = scenario.reward is not None
+    reward_sum, reward_mean = reward_stats(scenario, roll)
     return {
         **metrics_header(name, dt, steps),
         "time_to_infeasibility": tti,
@@ -44,18 +45,27 @@ def rollout_metrics(
         "feasible": bool(roll.feasible[0]),
         "param_names": list(scenario.param_names),
         "params": scenario.params_dict(roll.theta[0]),
-        **scenario_names(scenario),
-        "reward_sum": float(np.sum(rewards)) if has_reward else None,
-        "reward_mean": float(np.mean(rewards)) if has_reward and tti else None,
+        **name_lists(scenario),
+        "reward_sum": reward_sum,
+        "reward_mean": reward_mean,
         "limiting": list(limiting_at_failure(scenario, roll, 0)),
         "info": dict(scenario.info),
     }
 
 
+def reward_stats(scenario: Scenario, roll: Rollout) -> tuple[float | None, float | None]:
+    """Sum and mean of the rewards over the feasible steps of cell 0 (None without a reward;
+    the mean None without a feasible step)."""
+    T = int(roll.time_to_infeasibility[0])
+    if scenario.reward is None:
+        return None, None
+    rewards = roll.rewards[:T, 0]
+    return float(np.sum(rewards)), float(np.mean(rewards)) if T else None
+
+
 def reward_mean(scenario: Scenario, roll: Rollout) -> float | None:
     """Mean reward over the feasible steps of cell 0 (None without a reward or a step)."""
-    T = int(roll.time_to_infeasibility[0])
-    return float(np.mean(roll.rewards[:T, 0])) if scenario.reward is not None and T else None
+    return reward_stats(scenario, roll)[1]
 
 
 def adaptation_metrics(scenario: Scenario, res: AdaptResult) -> dict[str, Any]:
@@ -93,4 +103,4 @@ def _per_iteration(res: AdaptResult) -> list[int]:
     return out
 
 
-__all__ = ["adaptation_metrics", "reward_mean", "rollout_metrics", "scenario_names"]
+__all__ = ["adaptation_metrics", "name_lists", "reward_mean", "reward_stats", "rollout_metrics"]

@@ -36,6 +36,8 @@ from rfggd_cli.rundir import (
 )
 from rfggd_cli.scenarios import build_scenario
 
+NO_SWEEP = "sweep: the config has no sweep block (add sweep.axes)"
+
 
 @dataclass
 class SweepResult:
@@ -104,7 +106,7 @@ def run_sweep(
     """Evaluate the grid; write chunk files, heatmap.csv, heatmap.png, metrics.json (last).
     ``on_chunk(i)`` is called as chunk i is saved."""
     if config.sweep is None:
-        raise ConfigError("sweep: the config has no sweep block (add sweep.axes)")
+        raise ConfigError(NO_SWEEP)
     start = time.perf_counter()
     scenario = build_scenario(config)
     columns = heatmap_columns(config, scenario)
@@ -182,4 +184,4 @@ def _metrics(
     }
 
 
-__all__ = ["SweepResult", "run_sweep"]
+__all__ = ["NO_SWEEP", "SweepResult", "run_sweep"]

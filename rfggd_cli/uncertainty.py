@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.artifacts import format_cell, write_text_atomic
-from rfggd_cli.chunks import ChunkStore, Rows, compute_chunks, digest
+from rfggd_cli.chunks import ChunkStore, Rows, compute_chunks, digest, stored_plan
 from rfggd_cli.config import ExperimentConfig, config_to_dict, parse_config
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.errors import ConfigError
@@ -32,6 +32,15 @@ from rfggd_cli.samples import draw, rollout_samples
 from rfggd_cli.scenarios import build_scenario
 
 QUANTILES = (0.05, 0.5, 0.95)
+WORK = "Monte Carlo"  # what the chunk store's messages call the work
+
+
+def check_resumable(out_dir: Path) -> None:
+    """ConfigError (before a resumed run computes anything) if the directory's Monte Carlo
+    chunk plan cannot be read."""
+    store = Path(out_dir) / ROBUSTNESS_CHUNKS
+    if store.is_dir():
+        stored_plan(store, WORK)
 
 
 def columns(config: ExperimentConfig, scenario: Scenario) -> list[str]:
@@ -136,7 +145,7 @@ def run_robustness(
             "chunk_size": u.chunk_size}  # fmt: skip
     store = ChunkStore(
         None if out_dir is None else Path(out_dir) / ROBUSTNESS_CHUNKS, plan, u.samples,
-        u.chunk_size, ",".join(cols) + "\n", work="Monte Carlo",
+        u.chunk_size, ",".join(cols) + "\n", work=WORK,
         mismatch="a Monte Carlo evaluation of a different config, θ or chunk size",
     )  # fmt: skip
     store.open(resume=resume)
@@ -197,6 +206,7 @@ __all__ = [
     "AUTO_DASK_SAMPLE_STEPS",
     "Robustness",
     "auto_workers",
+    "check_resumable",
     "columns",
     "run_robustness",
     "sample_rows",

@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 from rfggd_cli.cli import app
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.figure_process import can_fork, drawing_in_child
-from rfggd_cli.plots.redraw import FIGURES, redraw, redraw_ready
+from rfggd_cli.plots.families import FIGURES, redraw, redraw_ready
 from tests.paths import CONFIGS, checkout_env, run_python
 
 FIGURE_NAMES = ("trajectory.png", "iterates.png", "tti_vs_iteration.png")

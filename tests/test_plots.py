@@ -1,7 +1,7 @@
 """Figures drawn from synthetic artifacts: files written, valid images, the data drawn
 (:func:`rfggd_cli.plots.drawn`), and that record itself.
 
-The car heatmap comes from the car's closed-form recursion (DESIGN.md §5): the LP
+The car heatmap comes from the car's closed-form recursion (rfggd_cli.scenarios.car): the LP
 max u s.t. 1 − a h₁ ≤ u ≤ c + b h₂ is feasible iff a h₁ + b h₂ ≥ 1 − c, and its solution is
 u = c + b h₂.
 """

@@ -161,6 +161,41 @@ def test_car_with_a_slower_true_front_vehicle_is_unsafe_at_step_one():
     assert 1.0 + 0.2 * 0.01 - x1 == pytest.approx(-0.001, abs=1e-12)
 
 
+def test_a_plugin_spec_that_defines_its_constants_itself_is_sampled_like_a_built_in():
+    """A plain ScenarioSpec subclass with ``constants`` and ``with_constants`` of its own (not a
+    ScenarioWithConstants: a plugin written for rfggd 0.1) gets its true systems drawn and
+    rolled out exactly as the built-in car does."""
+    import dataclasses
+
+    from rfggd_cli.config.registry import register_scenario, unregister_scenario
+    from rfggd_cli.scenarios import ScenarioSpec
+    from rfggd_cli.scenarios import car as car_module
+
+    class PlainCarSpec(ScenarioSpec):
+        def constants(self, block):
+            return {"c": float(block.c)}
+
+        def with_constants(self, scenario, values):
+            return car_module.CarSpec.with_constants(self, scenario, values)
+
+    fields = {
+        f.name: getattr(car_module.SCENARIO, f.name) for f in dataclasses.fields(ScenarioSpec)
+    }
+    register_scenario(PlainCarSpec(**{**fields, "name": "plain_car"}))
+    try:
+        data = config_to_dict(car(0.2))
+        data["plain_car"] = data.pop("car")
+        plain = parse_config({**data, "scenario": "plain_car"})
+        rows = {
+            name: run_robustness(config, {"initial": np.array([100.0, 100.0])}).rows
+            for name, config in (("car", car(0.2)), ("plain_car", plain))
+        }
+    finally:
+        unregister_scenario("plain_car")
+    assert rows["plain_car"] == rows["car"]
+    assert {row[5] for row in rows["car"]} == {"1"}  # unsafe at step 1 (the test above)
+
+
 def test_car_with_a_faster_true_front_vehicle_stays_safe():
     config = car(0.4)
     scenario = build_scenario(config)
@@ -280,6 +315,41 @@ def test_overwrite_then_an_interrupted_run_resumes_with_its_own_samples(tmp_path
     assert resumed == {"computed": 3, "resumed": 1}
     ours = (run_dir / "robustness.csv").read_bytes()
     assert ours == (clean / "robustness.csv").read_bytes()
+
+
+def test_a_resume_is_refused_before_anything_is_written_when_it_cannot_be_a_resume(tmp_path):
+    """``--resume`` of a directory holding another config's run, or a Monte Carlo plan that
+    cannot be read: exit 2 naming the problem, and no file of the directory changes."""
+    import yaml
+
+    paths = {}
+    for name, seed in (("a", 5), ("b", 6)):
+        data = config_to_dict(mc_config(chunk_size=6))
+        data["uncertainty"]["seed"] = seed
+        paths[name] = tmp_path / f"{name}.yaml"
+        paths[name].write_text(yaml.safe_dump(data, sort_keys=False))
+    run_dir = tmp_path / "run"
+    assert runner.invoke(app, ["run", str(paths["a"]), "--out", str(run_dir), "-q"]).exit_code == 0
+
+    def snapshot() -> dict:
+        return {p.relative_to(run_dir): p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+
+    before = snapshot()
+    other = runner.invoke(app, ["run", str(paths["b"]), "--out", str(run_dir), "--resume"])
+    assert other.exit_code == 2
+    assert f"{run_dir}: --resume: this directory holds a run of a different config" in (
+        " ".join(other.output.split())
+    )
+    assert snapshot() == before
+    plan = run_dir / "robustness_chunks" / "plan.json"
+    plan.write_text("{not json")
+    before = snapshot()
+    broken = runner.invoke(app, ["run", str(paths["a"]), "--out", str(run_dir), "--resume"])
+    assert broken.exit_code == 2
+    assert f"{plan}: unreadable Monte Carlo plan; rerun with --overwrite" in (
+        " ".join(broken.output.split())
+    )
+    assert snapshot() == before
 
 
 @pytest.mark.slow

@@ -25,7 +25,7 @@ class CMAES(Method):
 
     def begin(self, problem, first) -> None:
         super().begin(problem, first)
-        import cma
+        import cma  # an optional baseline's package: only where CMA-ES runs
 
         lo, hi = problem.log_box()
         y0 = np.clip(np.log(np.maximum(problem.theta0, np.exp(lo))), lo, hi)

@@ -96,7 +96,7 @@ def _simplex(
     c: np.ndarray, A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray, why: str
 ) -> np.ndarray:
     """The same LP by HiGHS' dual simplex (exact vertex); SolverError if it fails too."""
-    from scipy.optimize import linprog
+    from scipy.optimize import linprog  # SciPy's optimisation: only if Clarabel stops short
 
     res = linprog(
         -c,

@@ -28,7 +28,7 @@ class OptunaTPE(Method):
 
     def begin(self, problem, first) -> None:
         super().begin(problem, first)
-        import optuna
+        import optuna  # an optional baseline's package: only where TPE runs
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         sampler = optuna.samplers.TPESampler(seed=problem.seed)
@@ -50,7 +50,7 @@ class OptunaTPE(Method):
         ])  # fmt: skip
 
     def accept(self, problem: Problem, thetas: np.ndarray, assessed: list) -> None:
-        import optuna
+        import optuna  # an optional baseline's package: only where TPE runs
 
         super().accept(problem, thetas, assessed)
         for trial, a in zip(self.trials, assessed, strict=False):

@@ -36,7 +36,10 @@ from rfggd_cli.adapt.settings import AdaptSettings
 if TYPE_CHECKING:
     from rfggd_cli.adapt.method import Method
 
-DEFAULT_BUDGET = 200  # rollouts of a black-box method when adaptation.budget is not set
+DEFAULT_BUDGET = (
+    200  # rollouts of a black-box method when adaptation.budget (or --budget) is not set
+)
+DEFAULT_SEEDS = 5  # seeds of each seeded method in a comparison (--seeds)
 DEFAULT_STARTS = 64  # global starts of rfggd_starts when the config sets none
 MethodFactory = Callable[[AdaptSettings], "Method"]
 
@@ -132,6 +135,7 @@ __all__ = [
     "ALIASES",
     "BUILTIN",
     "DEFAULT_BUDGET",
+    "DEFAULT_SEEDS",
     "DEFAULT_STARTS",
     "MethodEntry",
     "canonical",

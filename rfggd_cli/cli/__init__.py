@@ -1,6 +1,6 @@
 """The ``rfggd`` command line: thin Typer commands over the library's jobs.
 
-* :mod:`~rfggd_cli.cli.app`: the Typer application, its global options, the invocation;
+* :mod:`~rfggd_cli.cli.application`: the Typer application, its global options, the invocation;
 * :mod:`~rfggd_cli.cli.options`: every option, declared once;
 * :mod:`~rfggd_cli.cli.commands`: run, sweep, compare, plot, validate, scenarios;
 * :mod:`~rfggd_cli.cli.reporting`: errors as one line and an exit code (2 for bad input).
@@ -13,13 +13,13 @@ atexit handlers and flushed output, no interpreter teardown).
 from __future__ import annotations
 
 from rfggd_cli.cli import commands as commands  # registers the commands on the app
-from rfggd_cli.cli.app import Invocation, app
+from rfggd_cli.cli.application import Invocation, app
 from rfggd_cli.cli.commands import parse_horizons as parse_horizons
 
 
 def main() -> None:
     """Console entry point (``rfggd``; module docstring)."""
-    from rfggd_cli.exiting import exit_process
+    from rfggd_cli.exiting import exit_process  # only the rfggd process leaves this way
 
     try:
         app(prog_name="rfggd", obj=Invocation(figure_process=True))

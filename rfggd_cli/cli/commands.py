@@ -2,8 +2,9 @@
 
 Every command validates its config before doing anything else, prepares the output directory,
 then calls one library function (``run_experiment``, ``run_sweep``, ``run_compare``,
-``redraw``); errors become one line and an exit code (:mod:`rfggd_cli.cli.reporting`). The
-jobs and the config are imported inside the commands: ``rfggd --help`` imports none of them.
+``redraw``); errors become one line and an exit code (:mod:`rfggd_cli.cli.reporting`). What a
+command needs (its job, the config, the run directory, the figures, pydantic, rich) is imported
+inside it, for start-up time: ``rfggd --help`` imports none of them.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from rfggd_cli.cli.app import app, figure_drawer, reflowed
+from rfggd_cli.adapt.registry import ALIASES, DEFAULT_BUDGET, DEFAULT_SEEDS, method_names
+from rfggd_cli.cli.application import app, figure_drawer, reflowed
 from rfggd_cli.cli.options import (
     BudgetOpt,
     CompareSchedulerOpt,
@@ -39,7 +41,7 @@ from rfggd_cli.cli.options import (
     SweepWorkersOpt,
 )
 from rfggd_cli.cli.reporting import reported
-from rfggd_cli.errors import ConfigError
+from rfggd_cli.errors import ConfigError, suggest
 from rfggd_cli.progress import bars
 
 if TYPE_CHECKING:
@@ -100,13 +102,11 @@ def _with_cluster(
 
 def _check_scheduler_address(scheduler: str) -> None:
     """ConfigError naming --scheduler unless it looks like a Dask address."""
-    from rfggd_cli.config.sweep import is_scheduler_address
+    from rfggd_cli.config.sweep import scheduler_problem
 
-    if not is_scheduler_address(scheduler):
-        raise ConfigError(
-            f"--scheduler: expected a Dask scheduler address like tcp://host:8786, got "
-            f"{scheduler!r}"
-        )
+    problem = scheduler_problem(scheduler)
+    if problem is not None:
+        raise ConfigError(f"--scheduler: {problem}")
 
 
 _HORIZON = re.compile(r"\d+")
@@ -130,6 +130,23 @@ def parse_horizons(text: str) -> list[int]:
             raise ConfigError(f"--horizons: horizon {int(part)} is given twice")
         horizons.append(int(part))
     return horizons
+
+
+def parse_methods(text: str) -> list[str]:
+    """``"constant,grid,rfggd"`` -> names; ConfigError naming an unknown or repeated method."""
+    known = [*method_names(), *ALIASES]
+    names = [part.strip() for part in text.split(",") if part.strip()]
+    if not names:
+        raise ConfigError(f"--methods: expected comma-separated methods ({', '.join(known)})")
+    for name in names:
+        if name not in known:
+            hint = suggest(name, known)
+            raise ConfigError(
+                f"--methods: unknown method {name!r}{hint}; known: {', '.join(known)}"
+            )
+    if len(set(names)) != len(names):
+        raise ConfigError("--methods: a method is given twice")
+    return names
 
 
 # -- commands ---------------------------------------------------------------------------------
@@ -171,7 +188,7 @@ def run(
         if scheduler is not None:
             _check_scheduler_address(scheduler)
         session.out = _output_dir(config, "run", out, overwrite=overwrite, resume=resume)
-        with figure_drawer(ctx) as figures:
+        with figure_drawer(ctx) as figures:  # the job is imported after the fork
             from rfggd_cli.experiment import run_experiment
 
             result = run_experiment(
@@ -205,11 +222,13 @@ def sweep(
 
         experiment = load_config(config, overrides or ())
         if experiment.sweep is None:
-            raise ConfigError("sweep: the config has no sweep block (add sweep.axes)")
+            from rfggd_cli.sweep import NO_SWEEP
+
+            raise ConfigError(NO_SWEEP)
         experiment = _with_cluster(experiment, scheduler, workers)
         assert experiment.sweep is not None
         session.out = _output_dir(config, "sweep", out, overwrite=overwrite, resume=resume)
-        with figure_drawer(ctx) as figures:
+        with figure_drawer(ctx) as figures:  # the job is imported after the fork
             from rfggd_cli.sweep import run_sweep
 
             result = run_sweep(
@@ -228,8 +247,8 @@ def compare(
     config: ConfigArg,
     horizons: HorizonsOpt = None,
     methods: MethodsOpt = None,
-    budget: BudgetOpt = 200,
-    seeds: SeedsOpt = 5,
+    budget: BudgetOpt = DEFAULT_BUDGET,
+    seeds: SeedsOpt = DEFAULT_SEEDS,
     workers: CompareWorkersOpt = None,
     scheduler: CompareSchedulerOpt = None,
     sensitivity_cost: SensitivityCostOpt = None,
@@ -243,17 +262,17 @@ def compare(
     budget (--methods), one table each, in one directory."""
     with reported(debug) as session:
         if horizons is None and methods is None:
-            raise ConfigError("compare: give --horizons, --methods or both")
+            from rfggd_cli.compare import NOTHING_ASKED
+
+            raise ConfigError(NOTHING_ASKED)
         _exclusive(scheduler, workers)
         steps = parse_horizons(horizons) if horizons is not None else []
-        from rfggd_cli.compare.methods import parse_methods
-
         names = parse_methods(methods) if methods is not None else []
         from rfggd_cli.config import load_config
 
         experiment = load_config(config, overrides or ())
         session.out = _output_dir(config, "compare", out, overwrite=overwrite)
-        with figure_drawer(ctx) as figures:
+        with figure_drawer(ctx) as figures:  # the job is imported after the fork
             from rfggd_cli.compare import run_compare
 
             result = run_compare(
@@ -349,4 +368,13 @@ def scenarios(quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
         Console(highlight=False).print(_scenario_table(names))
 
 
-__all__ = ["compare", "parse_horizons", "plot", "run", "scenarios", "sweep", "validate"]
+__all__ = [
+    "compare",
+    "parse_horizons",
+    "parse_methods",
+    "plot",
+    "run",
+    "scenarios",
+    "sweep",
+    "validate",
+]

@@ -17,13 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rfggd_cli.adapt.registry import DEFAULT_BUDGET, DEFAULT_SEEDS
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.compare.horizons import COLUMNS, compare_horizons
 from rfggd_cli.compare.methods import MethodsResult, compare_methods, write_methods
 from rfggd_cli.config import ExperimentConfig, dump_config_yaml
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.figure_process import IN_PROCESS
-from rfggd_cli.metrics import scenario_names
+from rfggd_cli.metrics import name_lists
 from rfggd_cli.progress import SILENT, Progress
 from rfggd_cli.rundir import (
     CONFIG,
@@ -35,6 +36,8 @@ from rfggd_cli.rundir import (
 )
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.tables import Table
+
+NOTHING_ASKED = "compare: give --horizons, --methods or both"
 
 
 @dataclass
@@ -71,8 +74,8 @@ def run_compare(
     *,
     horizons: Sequence[int] = (),
     methods: Sequence[str] = (),
-    budget: int = 200,
-    seeds: int = 5,
+    budget: int = DEFAULT_BUDGET,
+    seeds: int = DEFAULT_SEEDS,
     workers: int | None = None,
     scheduler: str | None = None,
     sensitivity_cost: float | None = None,
@@ -82,7 +85,7 @@ def run_compare(
 ) -> CompareResult:
     """Compare look-aheads and/or methods (module docstring); artifacts into ``out_dir``."""
     if not horizons and not methods:
-        raise ConfigError("compare: give --horizons, --methods or both")
+        raise ConfigError(NOTHING_ASKED)
     start = time.perf_counter()
     scenario = build_scenario(config)
     rows, tables = (
@@ -92,7 +95,7 @@ def run_compare(
         **metrics_header(config.scenario, config.dt, config.steps, kind="compare"),
         "info": dict(scenario.info),
         "param_names": list(scenario.param_names),
-        **scenario_names(scenario),  # the names the generic figures draw by (barriers.png)
+        **name_lists(scenario),  # the names the generic figures draw by (barriers.png)
     }
     if horizons:
         metrics |= {"horizons": [int(h) for h in horizons], "rows": rows}
@@ -122,4 +125,4 @@ def run_compare(
     return result
 
 
-__all__ = ["CompareResult", "run_compare"]
+__all__ = ["NOTHING_ASKED", "CompareResult", "run_compare"]

@@ -20,6 +20,7 @@ from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.config import ExperimentConfig, config_to_dict, parse_config
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.errors import ConfigError
+from rfggd_cli.metrics import reward_stats
 from rfggd_cli.online import run_online
 from rfggd_cli.progress import SILENT, Progress
 from rfggd_cli.tables import Table, trajectory_table
@@ -43,7 +44,7 @@ def _closed_loop(
 ) -> tuple[Rollout, np.ndarray | None]:
     """The closed loop of one look-ahead's config, and its per-step θ (online RFGGD)."""
     a = config.adaptation
-    if a.uses_rfggd():
+    if a.is_online():
         online = run_online(scenario, config.steps, a.horizon, config.adapt_settings(),
                             progress=progress)  # fmt: skip
         return online.roll, online.theta_path
@@ -53,14 +54,13 @@ def _closed_loop(
 
 def _row(horizon: int, scenario: Scenario, roll: Rollout, wall: float) -> dict[str, Any]:
     T = int(roll.time_to_infeasibility[0])
-    rewards = roll.rewards[:T, 0]
-    has_reward = scenario.reward is not None
+    reward_sum, reward_mean = reward_stats(scenario, roll)
     hs = [np.asarray(b.value(roll.t[:T], roll.x[:T, 0])) for b in scenario.controller.barriers]
     return {
         "horizon": int(horizon),
         "feasible_steps": T,
-        "reward_sum": float(np.sum(rewards)) if has_reward else None,
-        "reward_mean": float(np.mean(rewards)) if has_reward and T else None,
+        "reward_sum": reward_sum,
+        "reward_mean": reward_mean,
         "min_barrier": float(np.min(hs)) if T else float("nan"),
         "wall_seconds": wall,
     }

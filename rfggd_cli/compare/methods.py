@@ -30,14 +30,14 @@ from typing import Any
 
 import numpy as np
 
+from rfggd_cli import cluster
 from rfggd_cli.adapt.assess import objective
 from rfggd_cli.adapt.method import Problem, make_method, measure_sensitivity_cost, run_method
-from rfggd_cli.adapt.registry import ALIASES, method_names, method_settings
+from rfggd_cli.adapt.registry import method_settings
 from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, config_to_dict, parse_config
 from rfggd_cli.control.scenario import Scenario
-from rfggd_cli.errors import ConfigError, suggest
 from rfggd_cli.progress import SILENT, Progress
 from rfggd_cli.rundir import BEST_SO_FAR, COMPARE, COMPARE_TABLE
 from rfggd_cli.scenarios import build_scenario
@@ -60,23 +60,6 @@ class MethodsResult:
 
     def summary_lines(self) -> list[str]:
         return self.table.splitlines()
-
-
-def parse_methods(text: str) -> list[str]:
-    """``"constant,grid,rfggd"`` -> names; ConfigError naming an unknown or repeated method."""
-    known = [*method_names(), *ALIASES]
-    names = [part.strip() for part in text.split(",") if part.strip()]
-    if not names:
-        raise ConfigError(f"--methods: expected comma-separated methods ({', '.join(known)})")
-    for name in names:
-        if name not in known:
-            hint = suggest(name, known)
-            raise ConfigError(
-                f"--methods: unknown method {name!r}{hint}; known: {', '.join(known)}"
-            )
-    if len(set(names)) != len(names):
-        raise ConfigError("--methods: a method is given twice")
-    return names
 
 
 def run_one(
@@ -139,10 +122,9 @@ def compare_methods(
 ) -> MethodsResult:
     """Run every method (and seed) under ``budget`` rollouts (module docstring) on the
     config's ``scenario``."""
-    data = config_to_dict(config)
+    data = config_to_dict(config)  # what a Dask task rebuilds the config from (offline)
     data.pop("sweep", None)
     data["adaptation"] = {**data.get("adaptation", {}), "mode": "offline"}
-    config = parse_config(data)
     if sensitivity_cost is None:
         probe = Problem(scenario, config.steps, backend=config.controller.backend)
         sensitivity_cost = measure_sensitivity_cost(probe)
@@ -160,10 +142,8 @@ def compare_methods(
             for key, args in tasks.items():
                 done(key, run_one(config, scenario, *args))
         else:
-            from rfggd_cli.cluster import run_tasks  # Dask: only where a cluster is used
-
             remote = {key: (data, *args) for key, args in tasks.items()}
-            run_tasks(_task, remote, done, scheduler=scheduler, workers=workers,
+            cluster.run_tasks(_task, remote, done, scheduler=scheduler, workers=workers,
                       name="rfggd-method")  # fmt: skip
     ordered = [results[k] for k in tasks]
     rows = [r["row"] for r in ordered]
@@ -235,7 +215,6 @@ __all__ = [
     "compare_methods",
     "compared_settings",
     "markdown_table",
-    "parse_methods",
     "run_one",
     "write_methods",
 ]

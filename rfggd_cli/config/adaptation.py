@@ -11,7 +11,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, StrictFloat, field_validator, model_validator
 
-from rfggd_cli.adapt.registry import ALIASES, entry, is_rfggd, method_names
+from rfggd_cli.adapt.registry import ALIASES, canonical, entry, is_rfggd, method_names
 from rfggd_cli.adapt.settings import OBJECTIVES, VARIANTS, AdaptSettings, RobustSettings
 from rfggd_cli.config.base import ConfigModel, NonNegInt, PositiveFloat, PositiveInt
 from rfggd_cli.errors import suggest
@@ -91,6 +91,14 @@ class AdaptationConfig(ConfigModel):
     def uses_rfggd(self) -> bool:
         """Whether the method is RFGGD (one of its variants)."""
         return is_rfggd(self.method)
+
+    def is_online(self) -> bool:
+        """Whether θ is adapted online: RFGGD with ``mode: online`` (H = 0 included)."""
+        return self.uses_rfggd() and self.mode == "online"
+
+    def is_constant(self) -> bool:
+        """Whether θ is kept constant (``method: constant``, or its other name ``none``)."""
+        return canonical(self.method) == "constant"
 
     def rollout_budget(self) -> float:
         """The rollouts an offline run may spend: ``budget``, else the method's default

@@ -247,7 +247,7 @@ def _resolve(config: ExperimentConfig) -> list[str]:
             f"adaptation.variant: {a.variant} contradicts method {a.method} (which is "
             f"variant {fixed}); give one of them"
         ]
-    if a.mode == "online" and a.method not in ("none", "constant") and not a.uses_rfggd():
+    if a.mode == "online" and not a.is_constant() and not a.uses_rfggd():
         return [
             f"adaptation.method: {a.method} runs offline only (online adaptation is RFGGD's); "
             "set adaptation.mode: offline"

@@ -61,7 +61,7 @@ class AxisSpec(ConfigModel):
     def points(self) -> list[float]:
         """The axis points: ``values``, or ``num`` points from ``start`` to ``stop`` inclusive,
         evenly spaced (``numpy.linspace``) or geometrically spaced (``numpy.geomspace``)."""
-        import numpy as np
+        import numpy as np  # reading a config needs no NumPy until a sweep's points
 
         if self.values is not None:
             return [float(v) for v in self.values]
@@ -80,6 +80,13 @@ def is_scheduler_address(text: str) -> bool:
     return bool(_ADDRESS.match(text))
 
 
+def scheduler_problem(text: str) -> str | None:
+    """What is wrong with a scheduler address (None: nothing)."""
+    if is_scheduler_address(text):
+        return None
+    return f"expected a Dask scheduler address like tcp://host:8786, got {text!r}"
+
+
 class SweepConfig(ConfigModel):
     """A parameter grid: axes in config order, the last axis varying fastest."""
 
@@ -92,10 +99,9 @@ class SweepConfig(ConfigModel):
     @field_validator("scheduler")
     @classmethod
     def _check_scheduler(cls, value: str | None) -> str | None:
-        if value is not None and not is_scheduler_address(value):
-            raise ValueError(
-                f"expected a Dask scheduler address like tcp://host:8786, got {value!r}"
-            )
+        problem = None if value is None else scheduler_problem(value)
+        if problem is not None:
+            raise ValueError(problem)
         return value
 
     @model_validator(mode="after")
@@ -124,4 +130,4 @@ class SweepConfig(ConfigModel):
         return math.prod(self.grid_shape())
 
 
-__all__ = ["AxisSpec", "SweepConfig", "is_scheduler_address"]
+__all__ = ["AxisSpec", "SweepConfig", "is_scheduler_address", "scheduler_problem"]

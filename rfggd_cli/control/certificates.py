@@ -107,7 +107,7 @@ def _relative(x):
 
 @dataclass(frozen=True)
 class DistanceBarrier(Certificate):
-    """Normalised distance barriers of the leader-follower (DESIGN.md §5).
+    """Normalised distance barriers of the leader-follower (the scenario's module docstring).
 
     kind ``max``: h₁ = (s_max² − s²)/(s_max² − s_min²);  kind ``min``: h₂ = (s² − s_min²)/(…),
     with s = ‖p_L − p_F‖ and ∇s² = 2(−d_x, −d_y, 0, d_x, d_y).

@@ -23,7 +23,7 @@ import numpy as np
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.plots.read import csv_column, flags
-from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure
+from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure, run_title
 from rfggd_cli.plots.trajectory import ACTIVE_MARGIN
 from rfggd_cli.rundir import ITERATIONS, TRAJECTORY
 
@@ -131,8 +131,6 @@ def _draw_limiting(
 
 def redraw_bounds(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """``bounds.png`` of a run directory whose QP has input bounds (else nothing)."""
-    from rfggd_cli.plots.style import run_title
-
     trajectory = run_dir / TRAJECTORY
     if not trajectory.is_file() or not bounded_inputs(read_csv(trajectory)):
         return []

@@ -43,11 +43,11 @@ import numpy as np
 from numba import njit
 
 from rfggd_cli.qp._certify import FARKAS_RADIUS, farkas_radius
+from rfggd_cli.qp._codes import EPS as _U
 from rfggd_cli.qp._codes import INFEASIBLE, NOT_CONVERGED, OPTIMAL
 from rfggd_cli.qp._linalg import givens
 
 DEPENDENT_TOL = 1e-12  # ‖d₂‖ ≤ DEPENDENT_TOL·‖d‖: the normal lies in the span of the working set
-_U = 2.220446049250313e-16
 
 
 @njit(cache=True)

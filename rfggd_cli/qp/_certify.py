@@ -37,8 +37,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from rfggd_cli.qp._codes import EPS as _U
+
 FARKAS_RADIUS = 1e6
-_U = 2.220446049250313e-16
 
 
 @njit(cache=True)

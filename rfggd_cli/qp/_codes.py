@@ -17,3 +17,4 @@ D_NEG_INF = int(QPDetail.NEG_INF_BOUND)
 D_NOT_CONVERGED = int(QPDetail.NOT_CONVERGED)
 D_UNCERTIFIED = int(QPDetail.UNCERTIFIED)
 D_KKT = int(QPDetail.KKT_RESIDUAL)
+EPS = 2.220446049250313e-16  # unit roundoff of float64 (numpy.finfo(float).eps), for tolerances

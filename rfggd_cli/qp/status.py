@@ -76,14 +76,6 @@ _DETAIL_MESSAGES = {
     QPDetail.REQUESTED: "clarabel: requested",
 }
 
-#: codes whose problems are (re)solved by Clarabel
-CLARABEL_DETAILS = (
-    QPDetail.NOT_CONVERGED,
-    QPDetail.UNCERTIFIED,
-    QPDetail.KKT_RESIDUAL,
-    QPDetail.SIZE,
-    QPDetail.REQUESTED,
-)
 BACKEND_NAMES = np.array(["fast", "clarabel", "none"])
 
 # an answer is ``optimal`` only with a KKT residual at most this (:mod:`rfggd_cli.qp._certify`

@@ -48,3 +48,7 @@ def warm_up() -> float:
 
 
 __all__ = ["warm_up"]
+
+if __name__ == "__main__":
+    print(f"QP kernels compiled and cached in {warm_up():.1f} s (every kernel, the scenarios' "
+          "compiled rows too: python -m rfggd_cli.warmup)")  # fmt: skip

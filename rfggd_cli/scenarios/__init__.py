@@ -1,6 +1,7 @@
 """Scenarios: one module each (the car, the leader-follower, expression-defined systems), found
-by name through :mod:`rfggd_cli.config.registry`; :mod:`~rfggd_cli.scenarios.build` turns a
-config into its numerical :class:`~rfggd_cli.control.scenario.Scenario`.
+by name through :mod:`rfggd_cli.config.registry` (``register_scenario`` registers one of your
+own); :mod:`~rfggd_cli.scenarios.build` turns a config into its numerical
+:class:`~rfggd_cli.control.scenario.Scenario`.
 
 What a scenario module defines, and what a plugin imports to write one, is re-exported here:
 ``ScenarioSpec`` and ``Figure`` (:mod:`rfggd_cli.config.spec`), ``Scenario`` and
@@ -9,9 +10,6 @@ What a scenario module defines, and what a plugin imports to write one, is re-ex
 
 from __future__ import annotations
 
-from rfggd_cli.config.registry import find_scenario as find_scenario
-from rfggd_cli.config.registry import register_scenario as register_scenario
-from rfggd_cli.config.registry import scenario_names as scenario_names
 from rfggd_cli.config.spec import Figure as Figure
 from rfggd_cli.config.spec import ScenarioSpec as ScenarioSpec
 from rfggd_cli.config.spec import ScenarioWithConstants as ScenarioWithConstants
@@ -26,9 +24,6 @@ __all__ = [
     "ScenarioSpec",
     "ScenarioWithConstants",
     "build_scenario",
-    "find_scenario",
     "make_scenario",
     "rate_bounds",
-    "register_scenario",
-    "scenario_names",
 ]

@@ -1,4 +1,4 @@
-"""The numerical scenario of a config: the only module of the scenarios package that reads one.
+"""The numerical scenario of a config: the only module of the scenarios package that parses one.
 
 :func:`build_scenario` calls the scenario module's ``build(config)`` (its
 :class:`~rfggd_cli.config.spec.ScenarioSpec`), applies the controller's robustness margin and,
@@ -16,7 +16,7 @@ from typing import Any
 from rfggd_cli.config.loading import parse_config
 from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.registry import find_scenario, register_scenario
-from rfggd_cli.config.spec import ScenarioSpec, ScenarioWithConstants
+from rfggd_cli.config.spec import ScenarioSpec
 from rfggd_cli.control.scenario import Scenario, with_margin
 
 
@@ -24,8 +24,10 @@ def build_scenario(config: ExperimentConfig) -> Scenario:
     """The numerical scenario of a validated config (module docstring)."""
     spec, c = config.spec, config.controller
     scenario = with_margin(spec.build(config), c.margin, c.tune_margin, c.margin_max)
-    if isinstance(spec, ScenarioWithConstants):
-        scenario = replace(scenario, with_constants=spec.with_constants)
+    # a ScenarioWithConstants, or a plugin's spec that defines with_constants itself
+    swap = getattr(spec, "with_constants", None)
+    if callable(swap):
+        scenario = replace(scenario, with_constants=swap)
     return scenario
 
 

@@ -98,6 +98,7 @@ def build(config: ExperimentConfig) -> Scenario:
 
 
 def _draw(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+    # the declared seam (pyproject.toml): a scenario draws with its own plot module, above it
     from rfggd_cli.plots.car import redraw_car
 
     return redraw_car(run_dir, metrics)

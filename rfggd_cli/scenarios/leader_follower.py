@@ -122,6 +122,7 @@ def build(config: ExperimentConfig) -> Scenario:
 
 
 def _draw(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
+    # the declared seam (pyproject.toml): a scenario draws with its own plot module, above it
     from rfggd_cli.plots.leader_follower import redraw_leader_follower
 
     return redraw_leader_follower(run_dir, metrics)

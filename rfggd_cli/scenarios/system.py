@@ -32,6 +32,7 @@ from rfggd_cli.config.base import ConfigModel, Expression
 from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.spec import ScenarioWithConstants
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
+from rfggd_cli.control.certificates import CLASS_K
 from rfggd_cli.control.scenario import Scenario, rate_bounds
 from rfggd_cli.errors import ConfigError
 
@@ -49,7 +50,7 @@ class BarrierConfig(ConfigModel):
     name: Name
     h: Expr
     rate: Name | Annotated[list[Name], Field(min_length=1)]
-    class_k: Literal["linear", "cubic"] = "linear"
+    class_k: Literal[CLASS_K] = "linear"  # type: ignore[valid-type]
 
     @property
     def rates(self) -> tuple[str, ...]:
@@ -89,7 +90,7 @@ class SystemConfig(ConfigModel):
 def _structure_problems(block: SystemConfig) -> list[str]:
     """Names and shapes (expressions are checked when the system is derived); the messages
     start with the key inside the block (``x0: …``)."""
-    from rfggd_cli.expressions import is_identifier
+    from rfggd_cli.expressions import is_identifier  # sympy: where a system is checked
 
     problems = []
     declared: dict[str, str] = {}
@@ -132,6 +133,7 @@ def _structure_problems(block: SystemConfig) -> list[str]:
 
 
 def _source(block: SystemConfig, bounds: Mapping[str, tuple[Any, Any]]) -> SystemSource:
+    # sympy: where a system is checked
     from rfggd_cli.control.symbolic import BarrierSource, CLFSource, SystemSource
 
     return SystemSource(
@@ -157,7 +159,7 @@ def _source(block: SystemConfig, bounds: Mapping[str, tuple[Any, Any]]) -> Syste
 
 @lru_cache(maxsize=COMPILED_CACHE)
 def _compiled(key: str) -> CompiledSystem:
-    from rfggd_cli.control.symbolic import compile_system
+    from rfggd_cli.control.symbolic import compile_system  # sympy: where a system is checked
 
     data = json.loads(key)
     block = SystemConfig.model_validate(data["block"])
@@ -167,7 +169,7 @@ def _compiled(key: str) -> CompiledSystem:
 
 def compiled_system(config: ExperimentConfig) -> CompiledSystem:
     """The compiled system of a config (cached by everything but x₀); raises ConfigError."""
-    from rfggd_cli.control.symbolic import SystemErrors
+    from rfggd_cli.control.symbolic import SystemErrors  # sympy: where a system is checked
 
     block: SystemConfig = config.block
     key = json.dumps(
@@ -258,7 +260,7 @@ class SystemSpec(ScenarioWithConstants):
             system = compiled_system(config)
         except ConfigError as exc:
             return exc.problems
-        from rfggd_cli.control.symbolic import nonfinite_at
+        from rfggd_cli.control.symbolic import nonfinite_at  # sympy: where a system is checked
 
         theta = np.array([config.controller.params[n] for n in system.param_names])
         return [
@@ -282,7 +284,7 @@ class SystemSpec(ScenarioWithConstants):
 
 def _named(exprs: list[Any]) -> list[Any]:
     """Expressions with parameter dummies shown by their names."""
-    import sympy
+    import sympy  # sympy: where a system is checked
 
     out = []
     for e in exprs:

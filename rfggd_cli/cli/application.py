@@ -69,7 +69,7 @@ def reflowed(command: Any) -> Any:
 
 
 def _version() -> str:
-    import importlib.metadata
+    import importlib.metadata  # only for --version
 
     try:
         return importlib.metadata.version("rfggd")

@@ -1,6 +1,7 @@
 """Paths of the repository, and the environment of subprocesses that run its code, for tests."""
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,13 @@ def checkout_env(*pythonpath: str | Path, **extra: str) -> dict[str, str]:
     ``pythonpath``; ``extra`` sets further variables."""
     path = os.pathsep.join(str(p) for p in (ROOT, *pythonpath))
     return {**os.environ, "PYTHONPATH": path, **extra}
+
+
+def interruptible() -> None:
+    """``preexec_fn`` of a subprocess a test interrupts with SIGINT: the signal at its default
+    in the child. A suite started as a shell's background job (or by a runner that does so)
+    ignores SIGINT, children inherit that, and a Ctrl-C would then never reach the command."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def run_python(code: str, *args: str, cwd: str | Path = ROOT) -> subprocess.CompletedProcess:

@@ -30,7 +30,7 @@ from rfggd_cli.config.registry import register_scenario, unregister_scenario
 from rfggd_cli.errors import ConfigError, SolverError
 from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios import ScenarioSpec
-from tests.paths import checkout_env
+from tests.paths import checkout_env, interruptible
 
 runner = CliRunner()
 
@@ -311,6 +311,7 @@ def test_sweep_resume_after_interrupt(tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
         env=CHECKOUT,
+        preexec_fn=interruptible,
     )
     try:
         deadline = time.monotonic() + 120

@@ -26,7 +26,7 @@ from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.rundir import is_complete
 from rfggd_cli.scenarios.car import car_scenario
 from rfggd_cli.sweep import run_sweep
-from tests.paths import ROOT, checkout_env
+from tests.paths import ROOT, checkout_env, interruptible
 
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
 CHECKOUT = checkout_env()  # the environment of every subprocess: this checkout's rfggd_cli
@@ -58,6 +58,7 @@ def start_sweep(cfg: Path, out: Path, *extra: str) -> subprocess.Popen:
         stderr=subprocess.STDOUT,
         text=True,
         env=CHECKOUT,
+        preexec_fn=interruptible,
     )
 
 

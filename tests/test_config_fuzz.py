@@ -392,9 +392,18 @@ def test_a_failing_validator_is_an_error_not_bad_input(failing_scenario: str, tm
     assert isinstance(debug.exception, FAILURES[kind])
 
 
-def test_recursion_is_the_documented_exception(tmp_path: Path) -> None:
+def test_deep_nesting_is_reported_with_its_key(tmp_path: Path) -> None:
+    """Nesting beyond the recursion limit, and a self-referential YAML alias, are one problem
+    each, naming the key where the nesting starts (not the document as a whole)."""
     deep: Any = 1.0
     for _ in range(sys.getrecursionlimit() + 100):
         deep = [deep]
     problems = assert_reported({"scenario": "car", "dt": 0.01, "steps": 10, "car": {"x0": deep}})
-    assert problems == ["<config>: nested too deeply (recursive YAML aliases?)"]
+    assert problems == ["car.x0.0.0…: nested more than 50 levels deep (recursive YAML aliases?)"]
+    config = tmp_path / "loop.yaml"
+    config.write_text("scenario: car\ndt: 0.01\nsteps: 10\ncar: {x0: &a [*a]}\n")
+    result = CliRunner().invoke(app, ["validate", str(config)])
+    assert result.exit_code == 2
+    assert result.stderr == (
+        "error: car.x0.0.0…: nested more than 50 levels deep (recursive YAML aliases?)\n"
+    )

@@ -17,10 +17,14 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from rfggd_cli.config.messages import describe, kind
+from rfggd_cli.config.messages import describe, key_text, kind
 from rfggd_cli.config.models import ExperimentConfig, config_to_dict
 from rfggd_cli.config.sweep import AxisSpec
 from rfggd_cli.errors import ConfigError
+
+MAX_CONFIG_BYTES = 2**20  # 1 MiB: the largest config file read
+MAX_VALUES = 100_000  # values of a config once its YAML aliases are expanded
+MAX_NESTING = 50  # levels of mappings and lists
 
 
 class _Loader(yaml.SafeLoader):
@@ -28,19 +32,26 @@ class _Loader(yaml.SafeLoader):
 
     def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
         if isinstance(node, yaml.MappingNode):
-            seen: set[Any] = set()
+            seen: dict[Any, str] = {}  # key -> as written
             for key_node, _ in node.value:
                 if not isinstance(key_node, yaml.ScalarNode) or key_node.tag.endswith(":merge"):
                     continue
                 key = self.construct_object(key_node)
                 if key in seen:
+                    written = key_node.value
+                    problem = (
+                        f"found duplicate key {written!r}"
+                        if seen[key] == written
+                        else f"keys {seen[key]!r} and {written!r} are the same key once read "
+                        "(quote them to keep them apart)"
+                    )
                     raise yaml.constructor.ConstructorError(
                         "while constructing a mapping",
                         node.start_mark,
-                        f"found duplicate key {key!r}",
+                        problem,
                         key_node.start_mark,
                     )
-                seen.add(key)
+                seen[key] = key_node.value
         return super().construct_mapping(node, deep=deep)
 
 
@@ -129,13 +140,33 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
     return result
 
 
-def _plain(node: Any) -> Any:
-    """Deep copy of a mapping/sequence tree into plain dicts and lists."""
-    if isinstance(node, Mapping):
-        return {key: _plain(value) for key, value in node.items()}
-    if isinstance(node, list | tuple):
-        return [_plain(value) for value in node]
-    return node
+def _plain(data: Any, source: str) -> Any:
+    """A copy of a mapping/sequence tree into plain dicts and lists, within the loading budgets:
+    at most MAX_VALUES values once YAML aliases are expanded (an alias shares its node, and ten
+    nested aliases of ten items each are 10¹⁰ values), at most MAX_NESTING levels deep (the key
+    path of the deepest value says where)."""
+    count = 0
+
+    def copy(node: Any, path: tuple[Any, ...]) -> Any:
+        nonlocal count
+        count += 1
+        if count > MAX_VALUES:
+            raise ConfigError(
+                f"{source}: more than {MAX_VALUES:,} values once its YAML aliases (*name) are "
+                "expanded; a config holds far fewer (an alias bomb?)"
+            )
+        if not isinstance(node, Mapping | list | tuple):
+            return node
+        if len(path) >= MAX_NESTING:
+            shown = ".".join(key_text(key) for key in path[:4])
+            raise ConfigError(
+                f"{shown}…: nested more than {MAX_NESTING} levels deep (recursive YAML aliases?)"
+            )
+        if isinstance(node, Mapping):
+            return {key: copy(value, (*path, key)) for key, value in node.items()}
+        return [copy(value, (*path, i)) for i, value in enumerate(node)]
+
+    return copy(data, ())
 
 
 def _huge_integers(node: Any, path: str = "") -> list[str]:
@@ -169,8 +200,9 @@ def parse_config(
 
     * ``key.path: message`` for a key (an integer beyond the float range included);
     * ``--set KEY=VALUE: message`` for an override that cannot be applied;
-    * ``<source>: message`` for the document as a whole: not a mapping, or nested too deeply
-      to walk (recursive YAML aliases).
+    * ``<source>: message`` for the document as a whole: not a mapping, or more than
+      MAX_VALUES values once its YAML aliases are expanded;
+    * ``key.path…: nested more than 50 levels deep`` (recursive YAML aliases).
 
     A validator that fails instead of reporting a problem (a TypeError, ValueError,
     ArithmeticError, … raised by rfggd's validators or a scenario's) is a bug, not bad input:
@@ -182,7 +214,9 @@ def parse_config(
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: top level must be a mapping, got {kind(data)}")
     try:
-        merged = apply_overrides(_plain(data), overrides)
+        # copied before the overrides (so that one changes only its own key, never the other
+        # uses of an alias) and after them (a --set value may hold aliases too)
+        merged = _plain(apply_overrides(_plain(data, source), overrides), source)
         huge = _huge_integers(merged)
         if huge:
             raise ConfigError(huge)
@@ -196,9 +230,17 @@ def parse_config(
 
 
 def _read_text(path: Path) -> str:
-    """The file's text (UTF-8, BOM allowed); ConfigError on any problem."""
+    """The file's text (UTF-8, BOM allowed); ConfigError on any problem, a file of more than
+    MAX_CONFIG_BYTES included (only that much is read: ``/dev/zero`` ends too)."""
     try:
-        return path.read_bytes().decode("utf-8-sig")
+        with path.open("rb") as file:
+            data = file.read(MAX_CONFIG_BYTES + 1)
+        if len(data) > MAX_CONFIG_BYTES:
+            raise ConfigError(
+                f"{path}: larger than {MAX_CONFIG_BYTES // 2**20} MiB; a config is a few KB "
+                "(is this the YAML file you meant?)"
+            )
+        return data.decode("utf-8-sig")
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except IsADirectoryError:

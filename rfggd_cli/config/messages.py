@@ -7,6 +7,7 @@ problem is always named by the path the user wrote (``car.x00: unknown key (did 
 
 from __future__ import annotations
 
+import re
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -143,23 +144,97 @@ def key_text(key: Any) -> str:
     return repr(text)
 
 
+def _union_members(tp: Any) -> list[Any] | None:
+    """The members of a union type (Optional's None aside), or None if ``tp`` is not one."""
+    tp = _unwrap(tp)
+    if typing.get_origin(tp) in (Union, types.UnionType):
+        return [a for a in typing.get_args(tp) if a is not type(None)]
+    return None
+
+
+def _member(members: Sequence[Any], tag: str) -> Any:
+    """The member of a union that pydantic's ``tag`` (``float``, ``constrained-str``,
+    ``list[constrained-str]``, a model's class name) names, or None when none matches."""
+    for member in members:
+        inner = _unwrap(member)
+        origin = typing.get_origin(inner)
+        if isinstance(inner, type) and issubclass(inner, BaseModel) and tag == inner.__name__:
+            return member
+        if origin in (list, tuple, dict) and tag.startswith(f"{origin.__name__}["):
+            return member
+        if isinstance(inner, type) and tag.split("-")[-1] == inner.__name__:
+            return member
+    return None
+
+
+def _user_path(root: type[BaseModel], loc: Sequence[Any]) -> tuple[list[Any], int | None]:
+    """The key path the user wrote (pydantic's union tags such as ``float`` or
+    ``list[constrained-str]`` removed), and how many keys deep the first union tag was (None
+    without one), found by walking the models' types along ``loc``."""
+    path: list[Any] = []
+    union_at: int | None = None
+    tp: Any = root
+    for key in loc:
+        members = _union_members(tp) if tp is not None else None
+        if members is not None and isinstance(key, str) and len(members) > 1:
+            union_at = len(path) if union_at is None else union_at
+            tp = _member(members, key)
+            continue
+        path.append(key)
+        tp = _child_type(tp, key) if tp is not None else None
+    return path, union_at
+
+
+_EXPECTED_GOT = re.compile(r"^expected (.+), got (.+)$")
+
+
+def _one_per_union(errors: list[tuple[list[Any], int | None, str]]) -> list[tuple[list[Any], str]]:
+    """One problem per value that failed every member of a union: the branch that got deepest
+    (the user evidently meant it: ``rate: [5]`` is a list with a bad item, not a bad string),
+    and where branches fail at the same key, their expectations joined (``expected a string or
+    a list, got integer 5``)."""
+    groups: dict[tuple[Any, ...], list[tuple[list[Any], str]]] = {}
+    out: list[tuple[list[Any], str]] = []
+    for path, union_at, message in errors:
+        if union_at is None:
+            out.append((path, message))
+        else:
+            groups.setdefault(tuple(path[:union_at]), []).append((path, message))
+    for branch in groups.values():
+        deepest = max(len(path) for path, _ in branch)
+        kept = [(path, message) for path, message in branch if len(path) == deepest]
+        matches = [_EXPECTED_GOT.match(message) for _, message in kept]
+        if len(kept) > 1 and all(matches) and len({m.group(2) for m in matches if m}) == 1:
+            wanted = list(dict.fromkeys(m.group(1) for m in matches if m))
+            if "a number" in wanted and "an integer" in wanted:  # an integer is a number
+                wanted.remove("an integer")
+            got = matches[0].group(2) if matches[0] else ""
+            kept = [(kept[0][0], f"expected {' or '.join(wanted)}, got {got}")]
+        out.extend(kept)
+    return out
+
+
 def validation_problems(
     exc: ValidationError, *, root: type[BaseModel], prefix: str = ""
 ) -> list[str]:
     """A pydantic ValidationError as ``dotted.key.path: message`` lines.
 
-    root: the model that was validated (for did-you-mean hints; the experiment's:
-    :func:`rfggd_cli.config.models.problems_of`); prefix: the key path of that model in the YAML
-    (``car`` for a scenario block).
+    root: the model that was validated (for did-you-mean hints and for telling the user's keys
+    from pydantic's union tags; the experiment's: :func:`rfggd_cli.config.models.problems_of`);
+    prefix: the key path of that model in the YAML (``car`` for a scenario block).
     """
-    lines: list[str] = []
+    errors: list[tuple[list[Any], int | None, str]] = []
     for error in exc.errors(include_url=False):
-        loc = [key for key in error["loc"] if key != "[key]"]
+        raw = [key for key in error["loc"] if key != "[key]"]
         message = _message(root, error)
-        if error["type"] == "missing" and loc and isinstance(loc[-1], int):
-            loc, message = loc[:-1], f"too few items, got {describe(error.get('input'))}"
-        path = ".".join(key_text(key) for key in [*([prefix] if prefix else []), *loc])
-        line = f"{path or '<top level>'}: {message}"
+        path, union_at = _user_path(root, raw)
+        if error["type"] == "missing" and path and isinstance(path[-1], int):
+            path, message = path[:-1], f"too few items, got {describe(error.get('input'))}"
+        errors.append((path, union_at, message))
+    lines: list[str] = []
+    for path, message in _one_per_union(errors):
+        dotted = ".".join(key_text(key) for key in [*([prefix] if prefix else []), *path])
+        line = f"{dotted or '<top level>'}: {message}"
         if line not in lines:
             lines.append(line)
     return lines

@@ -38,6 +38,7 @@ from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.config.adaptation import AdaptationConfig
 from rfggd_cli.config.axes import sweep_problems
 from rfggd_cli.config.base import BoundValue, ConfigModel, NonNegFloat, PositiveFloat
+from rfggd_cli.config.limits import count_problems
 from rfggd_cli.config.messages import validation_problems
 from rfggd_cli.config.registry import find_scenario, scenario_names
 from rfggd_cli.config.spec import ScenarioSpec
@@ -253,7 +254,9 @@ def _resolve(config: ExperimentConfig) -> list[str]:
             "set adaptation.mode: offline"
         ]
     problems = rate_problems(config.controller.params, spec.rates(block), config.dt)
-    return problems + _uncertainty_problems(config) + spec.problems(config)
+    problems += _uncertainty_problems(config)
+    counts = count_problems(config)
+    return problems + counts + (spec.problems(config) if not counts else [])
 
 
 def _uncertainty_problems(config: ExperimentConfig) -> list[str]:

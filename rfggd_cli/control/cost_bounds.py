@@ -8,7 +8,8 @@ expressions in t, x and the constants compiled (:mod:`rfggd_cli.control.compiled
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import itertools
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,7 @@ import sympy
 from rfggd_cli.control.cbf_clf_qp import BoundRow
 from rfggd_cli.control.compiled import Compiled
 from rfggd_cli.control.expression_parts import ExpressionBound
-from rfggd_cli.control.lie import Symbols
+from rfggd_cli.control.lie import Symbols, ZeroTest
 from rfggd_cli.control.system_source import Collector, SystemSource
 
 PSD_TOL = 1e-10  # relative: eigenvalues of H above −PSD_TOL·max|eig| are taken as ≥ 0
@@ -29,6 +30,7 @@ def cost(
     col: Collector,
     const_values: Mapping[sympy.Symbol, float],
     compiled: Callable[..., Compiled],
+    zero: ZeroTest,
 ) -> tuple[tuple[tuple[float, ...], ...] | None, Any]:
     """(H, l) of the cost (module docstring); H None for an LP. Default cost: ‖u‖²."""
     key = f"{src.key}.cost"
@@ -38,15 +40,9 @@ def cost(
         expr = col.parse(key, src.cost, sym.table(inputs=True))
         if expr is None:
             return None, (0.0,) * len(sym.inputs)
-    try:
-        degree = sympy.Poly(expr, *sym.inputs).total_degree()
-    except sympy.PolynomialError:
-        col.problems.append(f"{key}: must be a polynomial of degree at most 2 in the inputs")
-        return None, (0.0,) * len(sym.inputs)
-    if degree > 2:
-        col.problems.append(
-            f"{key}: has degree {degree} in the inputs; a QP cost is at most quadratic in u"
-        )
+    why = _not_quadratic(expr, sym.inputs, zero)
+    if why is not None:
+        col.problems.append(f"{key}: {why}")
         return None, (0.0,) * len(sym.inputs)
     H = sympy.hessian(expr, sym.inputs)
     moving = set().union(*(e.free_symbols for e in H)) & {sym.t, *sym.states}
@@ -123,6 +119,44 @@ def bounds(
                 continue
             rows.append(BoundRow(j, name, side, ExpressionBound(compiled([expr]), consts)))
     return tuple(rows)
+
+
+def degree_bound(expr: sympy.Expr, variables: Sequence[sympy.Symbol]) -> int | None:
+    """An upper bound of the total degree of ``expr`` as a polynomial in ``variables``, read
+    from the tree without expanding it (None when it is not a polynomial in them): a sum has the
+    largest degree of its terms, a product the sum, ``p**k`` (k a natural number) k times p's."""
+    if not expr.free_symbols & set(variables):
+        return 0
+    if expr in variables:
+        return 1
+    if isinstance(expr, sympy.Add | sympy.Mul):
+        degrees = [degree_bound(a, variables) for a in expr.args]
+        if any(dg is None for dg in degrees):
+            return None
+        return max(degrees) if isinstance(expr, sympy.Add) else sum(degrees)  # type: ignore[arg-type]
+    if isinstance(expr, sympy.Pow) and expr.exp.is_Integer and expr.exp >= 0:
+        base = degree_bound(expr.base, variables)
+        return None if base is None else base * int(expr.exp)
+    return None
+
+
+def _not_quadratic(expr: sympy.Expr, inputs: Sequence[sympy.Symbol], zero: ZeroTest) -> str | None:
+    """Why a cost is not a polynomial of degree at most 2 in the inputs (None if it is). The
+    degree is bounded from the tree; only a bound above 2 is checked further, by asking whether
+    every third derivative in u vanishes (``(u + 1)**3 - u**3`` is quadratic). Nothing is
+    expanded, so ``((u + 1)**1000)**1000`` costs no more than its text."""
+    bound = degree_bound(expr, inputs)
+    if bound is None:
+        return "must be a polynomial of degree at most 2 in the inputs"
+    if bound <= 2:
+        return None
+    for triple in itertools.combinations_with_replacement(inputs, 3):
+        if not zero(sympy.diff(expr, *triple)):
+            degree = (
+                "3 in the inputs" if bound == 3 else f"3 or more in the inputs (at most {bound})"
+            )
+            return f"has degree {degree}; a QP cost is at most quadratic in u"
+    return None
 
 
 NOT_FINITE_WITH_CONSTANTS = "is not a real number with the constants' values (e.g. 1/M with M = 0)"

@@ -22,6 +22,7 @@ differentiate them by complex step.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -38,7 +39,7 @@ from rfggd_cli.control.expression_parts import (
     ExpressionDynamics,
     ExpressionReward,
 )
-from rfggd_cli.control.lie import Symbols, ZeroTest, drift, input_gain, make_symbols
+from rfggd_cli.control.lie import Budget, Symbols, ZeroTest, drift, input_gain, make_symbols
 from rfggd_cli.control.system_source import (
     BarrierSource,
     CLFSource,
@@ -65,6 +66,7 @@ class CompiledSystem:
     param_names: tuple[str, ...]
     rows: list[Row]
     checks: list[tuple[str, Callable[[float, np.ndarray, np.ndarray], list[np.ndarray]]]]
+    seconds: float = 0.0  # the symbolic work: deriving and compiling (``rfggd validate`` says)
 
 
 @dataclass
@@ -80,6 +82,7 @@ class _Derivation:
     g: sympy.Matrix
     zero: ZeroTest
     thetas: list[sympy.Dummy]
+    budget: Budget
 
     @property
     def names(self) -> dict[str, sympy.Symbol]:
@@ -105,8 +108,13 @@ def _derivation(src: SystemSource) -> _Derivation:
     if col.problems:
         raise SystemErrors(col.problems)
     thetas = [sym.param(n) for n in src.param_order]
-    return _Derivation(src, sym, consts, col, f, sympy.Matrix(g_entries), ZeroTest(sym, consts),
-                       thetas)  # fmt: skip
+    zero = ZeroTest(sym, consts)
+    if all(zero(e) for row in g_entries for e in row):
+        raise SystemErrors(
+            [f"{src.key}.g: every entry is zero, so no input acts on the system (no barrier or "
+             "CLF could constrain u)"]
+        )  # fmt: skip
+    return _Derivation(src, sym, consts, col, f, sympy.Matrix(g_entries), zero, thetas, Budget())
 
 
 def _state_function(d: _Derivation, key: str, text: str | float) -> sympy.Expr | None:
@@ -118,9 +126,14 @@ def _state_function(d: _Derivation, key: str, text: str | float) -> sympy.Expr |
     return expr
 
 
+class _OverBudget(Exception):
+    """A derived expression beyond the derivation budget (the message says which)."""
+
+
 def _relative_degree(d: _Derivation, b: BarrierSource, h: sympy.Expr) -> tuple[int, sympy.Expr]:
     """(r, ψ_{r−1}) of a barrier (module docstring); r = 0 when no input appears in its first
-    n + 1 time derivatives. Derivatives beyond the given rates are taken only to report r."""
+    n + 1 time derivatives. Derivatives beyond the given rates are taken only to report r.
+    Raises _OverBudget when a derivative grows beyond the budget."""
     psi = h
     for order in range(1, len(d.src.states) + 2):
         if not all(d.zero(e) for e in input_gain(psi, d.sym, d.g)):
@@ -129,6 +142,9 @@ def _relative_degree(d: _Derivation, b: BarrierSource, h: sympy.Expr) -> tuple[i
             psi = drift(psi, d.sym, d.f) + d.sym.param(b.rates[order - 1]) * _kappa(psi, b.class_k)
         else:
             psi = drift(psi, d.sym, d.f)  # keep differentiating to report the degree
+        why = d.budget.check(psi, f"its time derivative of order {order}")
+        if why is not None:
+            raise _OverBudget(why)
     return 0, psi
 
 
@@ -141,7 +157,11 @@ def _barrier(
     if h is None:
         return None
     exprs[b.name] = h
-    r, psi = _relative_degree(d, b, h)
+    try:
+        r, psi = _relative_degree(d, b, h)
+    except _OverBudget as exc:
+        d.col.problems.append(f"{b.key}.h: {exc}")
+        return None
     if r == 0:
         d.col.problems.append(
             f"{b.key}.h: no input appears in its first {len(d.src.states) + 1} time "
@@ -157,6 +177,10 @@ def _barrier(
         return None
     sym = d.sym
     grads = [sympy.diff(psi, x) for x in sym.states]
+    over = d.budget.spend([psi, sympy.diff(psi, sym.t), *grads], "its row")
+    if over is not None:
+        d.col.problems.append(f"{b.key}.h: {over}")
+        return None
     cert = ExpressionCertificate(
         name=b.name,
         param=b.rates[-1],
@@ -185,6 +209,10 @@ def _clf(
     exprs[c.name] = V
     sym = d.sym
     grads = [sympy.diff(V, x) for x in sym.states]
+    over = d.budget.spend([V, sympy.diff(V, sym.t), *grads], "its row")
+    if over is not None:
+        d.col.problems.append(f"{c.key}.V: {over}")
+        return None
     cert = ExpressionCertificate(
         name=c.name,
         param=c.rate,
@@ -238,13 +266,20 @@ def _checks(
 
 def compile_system(src: SystemSource) -> CompiledSystem:
     """Derive and compile a system (module docstring); raises SystemErrors with every problem."""
+    start = time.perf_counter()
     d = _derivation(src)
     barriers, clfs, rows, row_checks = [], [], [], []
     exprs: dict[str, sympy.Expr] = {}  # the barriers' h and the CLFs' V, by name
     parts = [*((_barrier, b, barriers, "h") for b in src.barriers),
              *((_clf, c, clfs, "V") for c in src.clfs)]  # fmt: skip
     for derive, source, certificates, function in parts:
-        found = derive(d, source, exprs)
+        if d.budget.exhausted:  # said once, at the part that passed it
+            break
+        try:
+            found = derive(d, source, exprs)
+        except RecursionError:  # the parser's depth limit leaves room; a derivative may not
+            d.col.problems.append(f"{source.key}.{function}: is nested too deeply to differentiate")
+            continue
         if found is None:
             continue
         cert, row = found
@@ -252,7 +287,7 @@ def compile_system(src: SystemSource) -> CompiledSystem:
         rows.append(row)
         row_checks.append((f"{source.key}.{function}", _row_check(cert)))
     const_values = dict(zip(d.sym.constants, d.consts, strict=True))
-    hessian, linear = cost_terms(src, d.sym, d.col, const_values, d.compiled)
+    hessian, linear = cost_terms(src, d.sym, d.col, const_values, d.compiled, d.zero)
     bounds = bound_rows(src, d.sym, d.col, d.compiled, d.consts)
     reward = _reward(d, exprs)
     if d.col.problems:
@@ -267,7 +302,8 @@ def compile_system(src: SystemSource) -> CompiledSystem:
     )
     checks = _checks(src, dynamics, row_checks, linear, reward, bounds)
     return CompiledSystem(dynamics, tuple(barriers), tuple(clfs), hessian, linear, bounds,
-                          reward, tuple(src.param_order), rows, checks)  # fmt: skip
+                          reward, tuple(src.param_order), rows, checks,
+                          time.perf_counter() - start)  # fmt: skip
 
 
 def _kappa(psi: sympy.Expr, class_k: str) -> sympy.Expr:

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
+import unicodedata
 from collections.abc import Mapping
 from functools import lru_cache
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -42,6 +44,8 @@ if TYPE_CHECKING:  # sympy (~0.3 s to import): only where a system is checked or
 Expr = Expression  # the text of an expression, or a number
 Name = Annotated[StrictStr, Field(min_length=1, max_length=64)]
 COMPILED_CACHE = 32  # compiled systems kept per process
+SHOWN_CHARACTERS = 2_000  # of one derived row in `rfggd validate`
+SLOW_SECONDS = 2.0  # `rfggd validate` says how long the symbolic work took from here on
 
 
 class BarrierConfig(ConfigModel):
@@ -90,8 +94,6 @@ class SystemConfig(ConfigModel):
 def _structure_problems(block: SystemConfig) -> list[str]:
     """Names and shapes (expressions are checked when the system is derived); the messages
     start with the key inside the block (``x0: …``)."""
-    from rfggd_cli.expressions import is_identifier  # sympy: where a system is checked
-
     problems = []
     declared: dict[str, str] = {}
     groups = (
@@ -103,13 +105,9 @@ def _structure_problems(block: SystemConfig) -> list[str]:
     )
     for group, names in groups:
         for name in names:
-            if not is_identifier(name) or name == "t":
-                problems.append(
-                    f"{group}: {name!r} is not a usable name (letters, digits, _; not t, pi or a "
-                    "function name)"
-                )
-            elif name in declared:
-                problems.append(f"{group}: {name!r} is declared twice (also in {declared[name]})")
+            why = _declared_name_problem(name, declared)
+            if why is not None:
+                problems.append(f"{group}: {name!r} {why}")
             else:
                 declared[name] = group
     n_x, n_u = len(block.states), len(block.inputs)
@@ -124,12 +122,57 @@ def _structure_problems(block: SystemConfig) -> list[str]:
             problems.append(f"g.{i}: expected {n_u} entries (one per input), got {len(row)}")
     if not block.barriers and not block.clfs:
         problems.append("barriers: a system needs at least one barrier or CLF")
-    for group, name in [("barriers", b) for b in block.barriers for b in b.rates] + [
-        ("clfs", c.rate) for c in block.clfs
-    ]:
-        if not is_identifier(name):
-            problems.append(f"{group}: rate {name!r} is not a usable parameter name")
+    if block.name is not None:
+        problems += [f"name: {why}" for why in _mathtext_problems(block.name)]
+    rates = [(f"barriers.{i}.rate", r) for i, b in enumerate(block.barriers) for r in b.rates]
+    rates += [(f"clfs.{i}.rate", c.rate) for i, c in enumerate(block.clfs)]
+    for key, name in rates:
+        from rfggd_cli.expressions import name_problem  # sympy: where a system is checked
+
+        why = name_problem(name)
+        if why is not None:
+            problems.append(f"{key}: rate {name!r} {why}")
+        elif name in declared:
+            problems.append(
+                f"{key}: rate {name!r} is also the name of one of the {declared[name]}; a rate "
+                "needs a name of its own (the rows would read ambiguously)"
+            )
     return problems
+
+
+def _declared_name_problem(name: str, declared: Mapping[str, str]) -> str | None:
+    """Why ``name`` cannot be declared next to the names ``declared`` so far (name -> group)."""
+    from rfggd_cli.expressions import name_problem  # sympy: where a system is checked
+
+    why = name_problem(name)
+    normal = unicodedata.normalize("NFKC", name)
+    if why is not None and normal != name and normal in declared:
+        also = declared[normal]
+        return f"is read as {normal!r} by Python (Unicode NFKC), declared already in {also}"
+    if why is None and name in declared:
+        return f"is declared twice (also in {declared[name]})"
+    return why
+
+
+def _mathtext_problems(text: str) -> list[str]:
+    """Why the figures could not draw ``text`` in a title: matplotlib reads a text with an even
+    number (> 0) of unescaped ``$`` as mathtext, and a formula it cannot parse fails the drawing
+    after the whole computation; so it is checked here, with matplotlib's own parser."""
+    dollars = len(re.findall(r"(?<!\\)\$", text))
+    if dollars == 0 or dollars % 2:
+        return []
+    from matplotlib.mathtext import MathTextParser  # ~0.3 s: only for a name with formulas
+
+    try:
+        MathTextParser("path").parse(text)
+    except ValueError as exc:
+        at = re.search(r"at char (\d+)", str(exc))
+        where = f" (at character {int(at.group(1)) + 1})" if at else ""
+        return [
+            f"is not valid matplotlib mathtext{where}, which every figure title would fail on; "
+            "write \\$ for a dollar sign"
+        ]
+    return []
 
 
 def _source(block: SystemConfig, bounds: Mapping[str, tuple[Any, Any]]) -> SystemSource:
@@ -277,9 +320,20 @@ class SystemSpec(ScenarioWithConstants):
         for row in system.rows:
             shown = [str(e) for e in _named(row.G)]
             lines.append(f"# {row.name} ({row.note}):")
-            lines.append(f"#   G = [{', '.join(shown)}]")
-            lines.append(f"#   h = {_named([row.h])[0]}")
+            lines.append(_shown(f"#   G = [{', '.join(shown)}]"))
+            lines.append(_shown(f"#   h = {_named([row.h])[0]}"))
+        if system.seconds >= SLOW_SECONDS:
+            lines.append(
+                f"# the symbolic work (deriving and compiling) took {system.seconds:.1f} s"
+            )
         return lines
+
+
+def _shown(line: str) -> str:
+    """A row as ``validate`` prints it: cut after SHOWN_CHARACTERS, saying how long it is."""
+    if len(line) <= SHOWN_CHARACTERS:
+        return line
+    return f"{line[:SHOWN_CHARACTERS]} … ({len(line):,} characters in all, cut here)"
 
 
 def _named(exprs: list[Any]) -> list[Any]:

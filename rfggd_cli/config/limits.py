@@ -1,0 +1,83 @@
+r"""Counts a config may ask for: what its largest batched arrays would hold, against a plan.
+
+A count (``adaptation.starts``, ``adaptation.horizon``, ``uncertainty.samples``, …) sizes an
+array that is built at once, so a count beyond memory fails as a MemoryError after minutes, or
+swaps the machine to a halt. Each is checked here against ``MEMORY_PLAN`` with an estimate of
+the bytes it needs (8-byte floats; T = steps + 1 steps, n_x states, n_u inputs, n_θ parameters):
+
+* ``adaptation.starts`` N: one batched rollout of the N starts, N·T·(n_x + n_u + 4) floats;
+* ``adaptation.horizon`` H (online): the look-ahead rollout and its sensitivities,
+  H·(n_x + n_u)·(1 + n_θ) floats for each of the two candidates it compares;
+* ``adaptation.robust.samples`` S: S rollouts with sensitivities, S·T·(n_x + n_u)·(1 + n_θ);
+  ``verify`` V: V·T·(n_x + n_u + 4); ``robust.starts`` N ranked on the S samples: N·S·T·(n_x +
+  n_u + 4);
+* ``uncertainty.samples`` M: the drawn plan and one row per sample, M·(k + 16) floats with k
+  the drawn quantities; a chunk C = min(chunk_size, M) rolled out for three θ at once,
+  3·C·T·(n_x + n_u + 4).
+
+A count beyond the plan is refused with the estimate and the largest count that fits (as
+``sweep.max_cells`` refuses a grid), before anything is computed or written.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rfggd_cli.config.models import ExperimentConfig
+
+MEMORY_PLAN = 8 * 2**30  # bytes one batched array of a job may need
+FLOAT = 8  # bytes
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:,.1f} {unit}"
+    return f"{n_bytes / 2**10:,.1f} KiB"
+
+
+def count_problem(key: str, count: int, what: str, bytes_each: float) -> str | None:
+    """``key: …`` when ``count`` items of ``bytes_each`` bytes pass the memory plan."""
+    need = count * bytes_each
+    if need <= MEMORY_PLAN:
+        return None
+    most = max(int(MEMORY_PLAN // bytes_each), 0)
+    return (
+        f"{key}: {count:,} {what} would hold about {_size(need)} in memory at once, more than "
+        f"the {_size(MEMORY_PLAN)} rfggd plans for; at most {most:,} here"
+    )
+
+
+def count_problems(config: ExperimentConfig) -> list[str]:
+    """Every count of ``config`` beyond the memory plan (module docstring)."""
+    spec, block = config.spec, config.block
+    n_x, n_u = len(spec.state_names(block)), len(spec.input_names(block))
+    n_theta = len(config.controller.params)
+    T = config.steps + 1
+    step = FLOAT * (n_x + n_u + 4)  # one step of a trajectory
+    with_sens = FLOAT * (n_x + n_u) * (1 + n_theta)  # one step with its sensitivities ∂/∂θ
+    a = config.adaptation
+    asks = [("adaptation.starts", a.starts, "starts (one batched rollout)", T * step)]
+    if a.mode == "online":
+        asks.append(("adaptation.horizon", a.horizon, "look-ahead steps", 2 * with_sens))
+    if a.robust is not None:
+        r = a.robust
+        asks.append(("adaptation.robust.samples", r.samples, "samples", T * with_sens))
+        asks.append(("adaptation.robust.verify", r.verify, "verification samples", T * step))
+        if count_problem("", r.samples, "", T * with_sens) is None:  # else that is the problem
+            starts = a.starts if r.starts is None else r.starts
+            key = "adaptation.starts" if r.starts is None else "adaptation.robust.starts"
+            ranked = f"starts ranked on {r.samples:,} samples"
+            asks.append((key, starts, ranked, r.samples * T * step))
+    u = config.uncertainty
+    if u is not None:
+        drawn = len(u.mismatch) + len(u.x0) + 16
+        asks.append(("uncertainty.samples", u.samples, "samples", FLOAT * drawn))
+        chunk = min(u.chunk_size, u.samples)
+        asks.append(("uncertainty.chunk_size", chunk, "samples per chunk", 3 * T * step))
+    found = (count_problem(key, count, what, each) for key, count, what, each in asks)
+    return [problem for problem in found if problem is not None]
+
+
+__all__ = ["MEMORY_PLAN", "count_problem", "count_problems"]

@@ -26,8 +26,12 @@ Variants (``adaptation.variant``):
 
 **Global starts** (``starts: N``, offline): N Sobol points of the parameter box are rolled out in
 one batch, and RFGGD refines the best ``refine`` of them (θ₀ among the candidates); the best
-refined θ is the result (:mod:`rfggd_cli.adapt.starts`). Every variant runs with starts and
-with input bounds.
+refined θ is the result (:mod:`rfggd_cli.adapt.starts`). Under a finite budget (``rfggd compare
+--budget``, ``adaptation.budget``) the local run from θ₀ goes first, exactly as without starts,
+and the starts get what it leaves, scaled to it (:func:`~rfggd_cli.adapt.starts.starts_within`);
+the result is the best of every local run's end and of the starts the budget left unrefined, so
+it is never worse than RFGGD without starts under the same budget. Every variant runs with
+starts and with input bounds.
 
 Cost is counted as the rollouts evaluated (``rollouts``) and the sensitivity passes
 (``sensitivity_passes``, one per differentiated assessment).
@@ -36,6 +40,7 @@ Cost is counted as the rollouts evaluated (``rollouts``) and the sensitivity pas
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -46,7 +51,7 @@ from rfggd_cli.adapt.lp import DirectionLP, linearised_rows
 from rfggd_cli.adapt.method import Candidate, Method, MethodRun, Problem, run_method
 from rfggd_cli.adapt.registry import BUILTIN, register_method
 from rfggd_cli.adapt.settings import AdaptSettings
-from rfggd_cli.adapt.starts import rank_key, sobol_starts
+from rfggd_cli.adapt.starts import rank_key, sobol_starts, starts_within
 from rfggd_cli.adapt.trust_region import (
     STOP_FEASIBLE,
     STOP_ITERATIONS,
@@ -193,10 +198,11 @@ class _Local:
 
 class RFGGDMethod(Method):
     """RFGGD behind the method protocol (:mod:`rfggd_cli.adapt.method`): the global starts (if
-    ``starts``) are one proposal; each local run proposes the candidates of its verified steps
+    ``starts``) are one proposal (before the local runs, or under a finite budget after the one
+    from θ₀); each local run proposes the candidates of its verified steps
     (:func:`rfggd_cli.adapt.trust_region.backtrack_steps`) or its unverified baseline updates; the
-    result is the best end point of the local runs. Sensitivity passes are charged to the
-    budget."""
+    result is the best end point of the local runs (a start the budget left unrefined counts as
+    one). Sensitivity passes are charged to the budget."""
 
     name = "rfggd"
 
@@ -210,6 +216,7 @@ class RFGGDMethod(Method):
         self.steps_gen = None
         self.next_thetas: np.ndarray | None = None
         self.pool: np.ndarray | None = None
+        self.theta0_first = self.starts_due = False  # under a budget (begin)
 
     def begin(self, problem: Problem, first: Assessment) -> None:
         super().begin(problem, first)
@@ -217,10 +224,25 @@ class RFGGDMethod(Method):
         if self.core is None:
             self.core = RFGGD(problem.scenario, problem.steps, s, problem=problem)
         self.first = first
-        if s.starts > 0:
+        # under a finite budget the local run from θ₀ goes first, the starts get what it leaves
+        self.theta0_first = self.starts_due = s.starts > 0 and math.isfinite(problem.budget)
+        if s.starts > 0 and not self.theta0_first:
             self.pool = sobol_starts(problem.box, [True] * problem.box.shape[0], s.starts, s.seed)
         else:
             self.queue = [(first, 0)]
+
+    def _draw_starts(self, problem: Problem) -> bool:
+        """Under a finite budget, once the local run from θ₀ has ended: draw the starts the
+        budget left pays for (:func:`~rfggd_cli.adapt.starts.starts_within`); False if none."""
+        if not self.starts_due:
+            return False
+        self.starts_due = False
+        n = starts_within(self.settings.starts, problem.remaining)
+        if n <= 0:
+            return False
+        box = problem.box
+        self.pool = sobol_starts(box, [True] * box.shape[0], n, self.settings.seed)
+        return True
 
     # -- proposing ----------------------------------------------------------------------
 
@@ -233,7 +255,7 @@ class RFGGDMethod(Method):
         s = self.settings
         while True:
             if self.local is None and not self._next_local(problem):
-                return None
+                return self.pool if self._draw_starts(problem) else None
             L = self.local
             assert L is not None
             if L.iterations >= s.iterations:
@@ -256,7 +278,10 @@ class RFGGDMethod(Method):
         or the budget cannot pay for the sensitivity pass."""
         if not self.queue:
             return False
-        if not problem.affords(problem.sensitivity_cost):
+        if not _affords_step(problem):
+            # the starts left unrefined are local runs of no iteration: the best of them is
+            # still a result (never θ₀ when a ranked start beat it)
+            self.done += [_Local(a, i, 0.0, reason="budget used up") for a, i in self.queue]
             self.queue.clear()
             self.stop_reason = "budget used up"
             return False
@@ -278,7 +303,7 @@ class RFGGDMethod(Method):
             L.iterations += 1
             self.round = L.iterations
             self.record(a, accepted=True, candidate=1, start=L.start)
-            if not problem.affords(problem.sensitivity_cost):
+            if not _affords_step(problem):
                 L.cur = a
                 self._finish("budget used up")
                 return
@@ -290,15 +315,19 @@ class RFGGDMethod(Method):
             self._backtracked(problem, done.value)
 
     def _accept_starts(self, problem: Problem, assessed: list[Assessment]) -> None:
-        """Rank θ₀ and the N starts; queue the best ``refine`` for local runs."""
+        """Rank the N starts (and θ₀, unless its local run has been done); queue the best
+        ``refine`` for local runs."""
+        refined = self.theta0_first  # θ₀ has had its local run
         pool = [self.first, *assessed]
-        order = sorted(range(len(pool)), key=lambda i: _rank(pool[i]))
+        order = sorted(range(int(refined), len(pool)), key=lambda i: _rank(pool[i]))
         chosen = set(order[: max(1, self.settings.refine)])
-        self.history[0] = dataclasses.replace(self.history[0], accepted=0 in chosen)
+        if not refined:
+            self.history[0] = dataclasses.replace(self.history[0], accepted=0 in chosen)
+        self.round = 0  # start points are iteration 0
         for i, a in enumerate(assessed, start=1):
             self.record(a, accepted=i in chosen, start=i)
         self.queue = [(pool[i], i) for i in order[: max(1, self.settings.refine)]]
-        self.start_thetas, self.pool = self.pool, None
+        self.start_thetas, self.pool = self.pool[: len(assessed)], None
 
     def _backtracked(self, problem: Problem, bt: Backtrack) -> None:
         """Record a finished verified step; move (and grow Δ) or end the local run."""
@@ -315,7 +344,7 @@ class RFGGDMethod(Method):
             self._finish(stop_reason(bt))
             return
         L.radius = next_radius(bt, L.radius, self.settings)
-        if not problem.affords(problem.sensitivity_cost):
+        if not _affords_step(problem):
             L.cur = bt.accepted.assessment
             self._finish("budget used up")
             return
@@ -339,6 +368,12 @@ class RFGGDMethod(Method):
             return self.first
         self.stop_reason = chosen.reason or self.stop_reason
         return chosen.cur
+
+
+def _affords_step(problem: Problem) -> bool:
+    """Whether the budget pays for a sensitivity pass and at least one candidate after it (a
+    pass the budget leaves no candidate for is wasted, and would overrun the budget by one)."""
+    return problem.affords(problem.sensitivity_cost + 1)
 
 
 def _rank(a: Assessment) -> tuple[float, float, float]:

@@ -22,15 +22,37 @@ steps, after 33 s. The optimum for loose bounds sits where tight bounds fail ear
 feasible cells for |v|, |ω| ≤ 4 are elsewhere in the box, and 64 Sobol starts reach 1000/1000
 steps there in 18 s (``tests/adapt/test_starts.py`` checks a shorter version). Starts cost one
 batched rollout of N + 1 cells, and they are deterministic.
+
+**Under a budget** of B rollouts (``rfggd compare --budget``, ``adaptation.budget``) the local
+run from θ₀ goes first, exactly as RFGGD without starts would run it, and the starts get what it
+leaves: N_B = min(N, ⌊STARTS_SHARE · B_left⌋) (:func:`starts_within`), so that ranking them
+takes at most that share and the rest pays for refining the best of them. The result is the best
+of every local run (θ₀'s included) and of the starts left unrefined, so it is never worse than
+RFGGD without starts under the same budget. Measured on the car from both paper starts (a
+sensitivity pass charged one rollout, budgets 2 to 128, seeds 0 to 4): 64 starts drawn first
+used the whole of any budget ≤ 64 on the ranking and returned θ₀ (91 steps where RFGGD reaches
+142); scaled and drawn first, they still ended below RFGGD in most seeds of budgets 4 to 20; in
+this order no budget and no seed ends below it. On the leader-follower with |v|, |ω| ≤ 4, where
+RFGGD stalls at 7 steps, every seed reaches 1000 of 1000 steps from a budget of 64.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 RATE_FLOOR = 1e-4  # lowest rate drawn, as a fraction of the rate's upper bound
+STARTS_SHARE = 0.5  # the largest share of a finite budget that ranking global starts may take
+
+
+def starts_within(n: int, budget: float) -> int:
+    """The global starts a budget of ``budget`` rollouts pays for (module docstring): ``n`` when
+    the budget is unlimited, else at most ⌊STARTS_SHARE · budget⌋."""
+    if not math.isfinite(budget):
+        return n
+    return max(0, min(n, math.floor(STARTS_SHARE * budget + 1e-9)))
 
 
 def sobol_starts(bounds: np.ndarray, rates: Sequence[bool], n: int, seed: int) -> np.ndarray:
@@ -60,4 +82,4 @@ def rank_key(T: int, infeasibility: float, reward: float) -> tuple[float, float,
     return (-float(T), float(infeasibility), -float(reward))
 
 
-__all__ = ["RATE_FLOOR", "rank_key", "sobol_starts"]
+__all__ = ["RATE_FLOOR", "STARTS_SHARE", "rank_key", "sobol_starts", "starts_within"]

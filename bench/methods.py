@@ -4,7 +4,8 @@ Each problem is a shipped config with only the start θ, the bounds or the mode 
 user would on the command line), compared by ``rfggd compare --methods ALL --budget 200
 --seeds 5 --workers 2`` into ``results/<problem>_methods`` (compare.csv, best_so_far.png,
 compare.md). The table joins their rows; each problem's first line says what a sensitivity
-pass was charged.
+pass was charged: one rollout, the fixed default of ``rfggd compare``, so that a rerun gives the
+same table (wall seconds aside).
 """
 
 from __future__ import annotations

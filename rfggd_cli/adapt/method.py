@@ -13,9 +13,13 @@ infeasibility, then the reward). :func:`run_method` drives it:
 
 **Budget** is counted in closed-loop rollouts of the horizon: K candidates cost K; a sensitivity
 pass (RFGGD's ∂/∂θ of a rollout, :mod:`rfggd_cli.sensitivity`) costs ``sensitivity_cost``
-rollouts, the ratio of their wall times (measured per problem by :func:`measure_sensitivity_cost`,
-and stated with every comparison). The driver never lets a method exceed the budget: proposals
-are cut to what is left, and a method that needs a sensitivity pass asks ``problem.affords``.
+rollouts: :data:`SENSITIVITY_COST` (one) unless given, a fixed figure, so that the same problem
+gives the same accounting and the same results on every run; or, when asked, the ratio of their
+wall times measured on the problem (:func:`measure_sensitivity_cost`), which varies from run to
+run with the machine's load (0.05-0.72 on the shipped problems, so one rollout never undercharges
+the gradient there). Every comparison states the charge it used. The driver never lets a method
+exceed the budget: proposals are cut to what is left, and a method that needs a sensitivity pass
+asks ``problem.affords``.
 A candidate whose rollout raises is recorded as a failure (worst score), never a crash.
 
 **A method** is one class in one module under ``rfggd_cli/adapt/`` that subclasses
@@ -40,13 +44,12 @@ import numpy as np
 from rfggd_cli.adapt.assess import Assessment, assess_thetas, differentiate, objective
 from rfggd_cli.adapt.registry import make_method as make_method
 from rfggd_cli.adapt.registry import register_method as register_method
+from rfggd_cli.adapt.settings import SENSITIVITY_COST as SENSITIVITY_COST
 from rfggd_cli.adapt.settings import AdaptSettings
 from rfggd_cli.adapt.starts import RATE_FLOOR
 from rfggd_cli.closed_loop import rollout
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.sensitivity import rollout_jacobians
-
-SENSITIVITY_COST = 1.0  # rollouts a sensitivity pass is worth, unless measured
 
 
 @dataclass
@@ -266,6 +269,7 @@ def measure_sensitivity_cost(problem: Problem, repeats: int = 3) -> float:
 
 
 __all__ = [
+    "SENSITIVITY_COST",
     "Candidate",
     "Method",
     "MethodRun",

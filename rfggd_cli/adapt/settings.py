@@ -12,6 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 VARIANTS = ("verified", "paper", "unconstrained")  # adaptation.variant: see rfggd_cli.adapt.rfggd
+# the budget's charge for one sensitivity pass, in rollouts, unless given (rfggd_cli.adapt.method),
+# and the name that asks for its measured wall time instead (rfggd compare --sensitivity-cost)
+SENSITIVITY_COST = 1.0
+MEASURED = "measured"
 OBJECTIVES = ("worst", "quantile")  # adaptation.robust.objective: see rfggd_cli.adapt.robust
 
 
@@ -66,4 +70,11 @@ class RobustSettings:
             raise ValueError(f"objective: expected one of {OBJECTIVES}, got {self.objective!r}")
 
 
-__all__ = ["OBJECTIVES", "VARIANTS", "AdaptSettings", "RobustSettings"]
+__all__ = [
+    "MEASURED",
+    "OBJECTIVES",
+    "SENSITIVITY_COST",
+    "VARIANTS",
+    "AdaptSettings",
+    "RobustSettings",
+]

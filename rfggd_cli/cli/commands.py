@@ -9,6 +9,7 @@ inside it, for start-up time: ``rfggd --help`` imports none of them.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 
 from rfggd_cli.adapt.registry import ALIASES, DEFAULT_BUDGET, DEFAULT_SEEDS, method_names
+from rfggd_cli.adapt.settings import MEASURED
 from rfggd_cli.cli.application import app, figure_drawer, reflowed
 from rfggd_cli.cli.options import (
     BudgetOpt,
@@ -130,6 +132,24 @@ def parse_horizons(text: str) -> list[int]:
             raise ConfigError(f"--horizons: horizon {int(part)} is given twice")
         horizons.append(int(part))
     return horizons
+
+
+def parse_sensitivity_cost(text: str | None) -> float | str | None:
+    """``--sensitivity-cost``: None (the fixed default), ``"measured"``, or a number of
+    rollouts >= 0; ConfigError for anything else (inf and nan included)."""
+    if text is None:
+        return None
+    if text.strip() == MEASURED:
+        return MEASURED
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise ConfigError(
+            f"--sensitivity-cost: expected a number of rollouts >= 0 or {MEASURED!r}, got {text!r}"
+        )
+    return value
 
 
 def parse_methods(text: str) -> list[str]:
@@ -268,6 +288,7 @@ def compare(
         _exclusive(scheduler, workers)
         steps = parse_horizons(horizons) if horizons is not None else []
         names = parse_methods(methods) if methods is not None else []
+        charge = parse_sensitivity_cost(sensitivity_cost)
         from rfggd_cli.config import load_config
 
         experiment = load_config(config, overrides or ())
@@ -277,7 +298,7 @@ def compare(
 
             result = run_compare(
                 experiment, horizons=steps, methods=names, budget=budget, seeds=seeds,
-                workers=workers, scheduler=scheduler, sensitivity_cost=sensitivity_cost,
+                workers=workers, scheduler=scheduler, sensitivity_cost=charge,
                 out_dir=session.out, progress=bars(not quiet), figures=figures,
             )  # fmt: skip
         if not quiet:
@@ -372,6 +393,7 @@ __all__ = [
     "compare",
     "parse_horizons",
     "parse_methods",
+    "parse_sensitivity_cost",
     "plot",
     "run",
     "scenarios",

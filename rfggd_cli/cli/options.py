@@ -123,14 +123,14 @@ CompareSchedulerOpt = Annotated[
     scheduler_option("Run the methods' seeds on the Dask scheduler at ADDR (tcp://host:8786)."),
 ]
 SensitivityCostOpt = Annotated[
-    float | None,
+    str | None,
     typer.Option(
         "--sensitivity-cost",
-        min=0.0,
-        metavar="C",
+        metavar="C|measured",
         show_default=False,
-        help="Rollouts a sensitivity pass is charged (default: its measured wall time "
-        "over one rollout's).",
+        help="Rollouts a sensitivity pass is charged (default: 1, a fixed figure, so the same "
+        "command gives the same table); 'measured' charges its wall time over one rollout's, "
+        "which varies from run to run.",
     ),
 ]
 

@@ -20,7 +20,12 @@ from typing import Any
 from rfggd_cli.adapt.registry import DEFAULT_BUDGET, DEFAULT_SEEDS
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.compare.horizons import COLUMNS, compare_horizons
-from rfggd_cli.compare.methods import MethodsResult, compare_methods, write_methods
+from rfggd_cli.compare.methods import (
+    MethodsResult,
+    SensitivityCost,
+    compare_methods,
+    write_methods,
+)
 from rfggd_cli.config import ExperimentConfig, dump_config_yaml
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.figure_process import IN_PROCESS
@@ -78,12 +83,15 @@ def run_compare(
     seeds: int = DEFAULT_SEEDS,
     workers: int | None = None,
     scheduler: str | None = None,
-    sensitivity_cost: float | None = None,
+    sensitivity_cost: SensitivityCost = None,
     out_dir: Path | None = None,
     progress: Progress = SILENT,
     figures: FigureDrawer = IN_PROCESS,
 ) -> CompareResult:
-    """Compare look-aheads and/or methods (module docstring); artifacts into ``out_dir``."""
+    """Compare look-aheads and/or methods (module docstring); artifacts into ``out_dir``.
+    ``sensitivity_cost``: rollouts a sensitivity pass is charged (None: one, the fixed default;
+    ``"measured"``: its measured wall time; :func:`~rfggd_cli.compare.methods.sensitivity_charge`).
+    """
     if not horizons and not methods:
         raise ConfigError(NOTHING_ASKED)
     start = time.perf_counter()

@@ -3,9 +3,13 @@ r"""``rfggd compare --methods``: every method under the same budget on the same 
 The problem is the config's closed loop over ``steps`` from x₀ (offline; the config's
 adaptation settings apply, except that ``rfggd``, ``rfggd_paper`` and ``rfggd_unconstrained``
 run without global starts and ``rfggd_starts`` with them), scored by
-:func:`rfggd_cli.adapt.assess.objective`. Each method runs with a budget of ``budget`` rollouts
-(RFGGD's sensitivity passes charged at the measured cost ``c`` rollouts each,
-:func:`~rfggd_cli.adapt.method.measure_sensitivity_cost`, stated in the table), once per seed
+:func:`rfggd_cli.adapt.assess.objective`. Each method runs with a budget of ``budget`` rollouts,
+RFGGD's sensitivity passes charged ``c`` rollouts each (:func:`sensitivity_charge`): one by
+default (:data:`~rfggd_cli.adapt.settings.SENSITIVITY_COST`, a fixed figure, so that the same
+command gives the same table), a given number, or with ``"measured"`` their wall time over a
+rollout's (:func:`~rfggd_cli.adapt.method.measure_sensitivity_cost`; it varies from run to run,
+and where the budget binds so can the results); the charge and its kind are stated in the table
+and in ``metrics.json`` (``sensitivity_cost``, ``sensitivity_charge``). Once per seed
 for seeded methods (``random``, ``cmaes``, ``optuna``, RFGGD with starts) and once for the
 deterministic ones (``constant``, ``grid``, RFGGD without starts). With ``workers`` or
 ``scheduler`` the runs go to Dask (one task per method and seed); results do not depend on
@@ -34,10 +38,11 @@ from rfggd_cli import cluster
 from rfggd_cli.adapt.assess import objective
 from rfggd_cli.adapt.method import Problem, make_method, measure_sensitivity_cost, run_method
 from rfggd_cli.adapt.registry import method_settings
-from rfggd_cli.adapt.settings import AdaptSettings
+from rfggd_cli.adapt.settings import MEASURED, SENSITIVITY_COST, AdaptSettings
 from rfggd_cli.artifacts import write_csv_atomic, write_text_atomic
 from rfggd_cli.config import ExperimentConfig, config_to_dict, parse_config
 from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.errors import ConfigError
 from rfggd_cli.progress import SILENT, Progress
 from rfggd_cli.rundir import BEST_SO_FAR, COMPARE, COMPARE_TABLE
 from rfggd_cli.scenarios import build_scenario
@@ -47,6 +52,30 @@ COLUMNS = [
     "wall_seconds", "time_to_infeasibility", "feasible", "reward_sum", "objective", "stop_reason",
 ]  # fmt: skip
 TRACE_COLUMNS = ["method", "seed", "budget_used", "best_objective"]
+# what the first line of compare.md says of each kind of charge (metrics: sensitivity_charge)
+CHARGES = {
+    "fixed": "the fixed default; --sensitivity-cost measured charges its measured wall time",
+    "given": "set by --sensitivity-cost",
+    MEASURED: "its measured wall time, which varies from run to run",
+}
+SensitivityCost = float | str | None  # a number of rollouts, "measured", or None: the default
+
+
+def sensitivity_charge(
+    cost: SensitivityCost, config: ExperimentConfig, scenario: Scenario
+) -> tuple[float, str]:
+    """(rollouts a sensitivity pass is charged, the kind of charge: ``fixed``, ``given`` or
+    ``measured``) for ``cost`` (module docstring)."""
+    if cost is None:
+        return SENSITIVITY_COST, "fixed"
+    if cost == MEASURED:
+        probe = Problem(scenario, config.steps, backend=config.controller.backend)
+        return measure_sensitivity_cost(probe), MEASURED
+    if isinstance(cost, str) or not (math.isfinite(cost) and cost >= 0):
+        raise ConfigError(
+            f"sensitivity_cost: expected a number of rollouts >= 0 or {MEASURED!r}, got {cost!r}"
+        )
+    return float(cost), "given"
 
 
 @dataclass
@@ -118,16 +147,14 @@ def compare_methods(
     progress: Progress = SILENT,
     workers: int | None = None,
     scheduler: str | None = None,
-    sensitivity_cost: float | None = None,
+    sensitivity_cost: SensitivityCost = None,
 ) -> MethodsResult:
     """Run every method (and seed) under ``budget`` rollouts (module docstring) on the
-    config's ``scenario``."""
+    config's ``scenario``; ``sensitivity_cost``: see :func:`sensitivity_charge`."""
     data = config_to_dict(config)  # what a Dask task rebuilds the config from (offline)
     data.pop("sweep", None)
     data["adaptation"] = {**data.get("adaptation", {}), "mode": "offline"}
-    if sensitivity_cost is None:
-        probe = Problem(scenario, config.steps, backend=config.controller.backend)
-        sensitivity_cost = measure_sensitivity_cost(probe)
+    sensitivity_cost, charge = sensitivity_charge(sensitivity_cost, config, scenario)
     seeded = {m: _is_seeded(m, config) for m in methods}
     tasks = {(m, s): (m, s, budget, sensitivity_cost) for m in methods
              for s in (range(seeds) if seeded[m] else range(1))}  # fmt: skip
@@ -148,12 +175,13 @@ def compare_methods(
     ordered = [results[k] for k in tasks]
     rows = [r["row"] for r in ordered]
     traces = [line for r in ordered for line in r["trace"]]
-    table = markdown_table(rows, config.steps, budget, sensitivity_cost)
+    table = markdown_table(rows, config.steps, budget, sensitivity_cost, charge)
     metrics = {
         "methods": list(methods),
         "budget": budget,
         "seeds": seeds,
         "sensitivity_cost": sensitivity_cost,
+        "sensitivity_charge": charge,
     }
     return MethodsResult(rows, traces, table, metrics)
 
@@ -179,13 +207,15 @@ def _is_seeded(method: str, config: ExperimentConfig) -> bool:
     return bool(make_method(method, compared_settings(config, method)).seeded)
 
 
-def markdown_table(rows: Sequence[dict[str, Any]], steps: int, budget: int, cost: float) -> str:
+def markdown_table(
+    rows: Sequence[dict[str, Any]], steps: int, budget: int, cost: float, charge: str = "given"
+) -> str:
     """One row per method: seeds, feasible seeds, median [IQR] time to infeasibility, median
     reward, median budget used (in all, and when the method's best was first found) and wall
-    seconds."""
+    seconds; above it the budget and the sensitivity charge (``charge``: its kind, CHARGES)."""
     lines = [
         f"Budget {budget} rollouts; a sensitivity pass is charged {cost:.2f} rollouts "
-        f"(its measured wall time); horizon {steps} steps.",
+        f"({CHARGES[charge]}); horizon {steps} steps.",
         "",
         "| method | seeds | feasible | time to infeasibility, median [IQR] | reward sum, median "
         "| budget used, median | budget to its best, median | wall s, median |",
@@ -211,10 +241,13 @@ def markdown_table(rows: Sequence[dict[str, Any]], steps: int, budget: int, cost
 
 
 __all__ = [
+    "CHARGES",
     "MethodsResult",
+    "SensitivityCost",
     "compare_methods",
     "compared_settings",
     "markdown_table",
     "run_one",
+    "sensitivity_charge",
     "write_methods",
 ]

@@ -1,6 +1,7 @@
 """The commands: thin wrappers that validate, prepare the output directory and call one job.
 
-Every command validates its config before doing anything else, prepares the output directory,
+Every command validates its config (and runs a scenario of the user's own for one step,
+:mod:`rfggd_cli.scenarios.check`) before doing anything else, prepares the output directory,
 then calls one library function (``run_experiment``, ``run_sweep``, ``run_compare``,
 ``redraw``); errors become one line and an exit code (:mod:`rfggd_cli.cli.reporting`). What a
 command needs (its job, the config, the run directory, the figures, pydantic, rich) is imported
@@ -63,6 +64,25 @@ def _output_dir(
 
     target = out if out is not None else default_output_dir(config_path, command)
     return prepare_output_dir(target, overwrite=overwrite, resume=resume)
+
+
+def _load(config_path: Path, overrides: Sequence[str] | None) -> ExperimentConfig:
+    """The config file with its ``--set`` overrides; a ``module:NAME`` scenario reference is
+    looked for beside the file first, then in the current directory."""
+    from rfggd_cli.config import load_config
+    from rfggd_cli.config.registry import reference_dirs
+
+    with reference_dirs(config_path.parent):
+        return load_config(config_path, overrides or ())
+
+
+def _checked(experiment: ExperimentConfig) -> None:
+    """Build a scenario of the user's own and run one step of it
+    (:mod:`rfggd_cli.scenarios.check`), before a command prepares its directory or computes
+    anything."""
+    from rfggd_cli.scenarios.check import check_config
+
+    check_config(experiment)
 
 
 def _echo_result(result: Any, out: Path, label: str) -> None:
@@ -202,11 +222,10 @@ def run(
         _exclusive(scheduler, workers)
         if resume and out is None:
             raise ConfigError("--resume: give --out DIR, the run directory to continue")
-        from rfggd_cli.config import load_config
-
-        experiment = load_config(config, overrides or ())
+        experiment = _load(config, overrides)
         if scheduler is not None:
             _check_scheduler_address(scheduler)
+        _checked(experiment)
         session.out = _output_dir(config, "run", out, overwrite=overwrite, resume=resume)
         with figure_drawer(ctx) as figures:  # the job is imported after the fork
             from rfggd_cli.experiment import run_experiment
@@ -238,15 +257,14 @@ def sweep(
         _exclusive(scheduler, workers)
         if resume and out is None:
             raise ConfigError("--resume: give --out DIR, the sweep directory to continue")
-        from rfggd_cli.config import load_config
-
-        experiment = load_config(config, overrides or ())
+        experiment = _load(config, overrides)
         if experiment.sweep is None:
             from rfggd_cli.sweep import NO_SWEEP
 
             raise ConfigError(NO_SWEEP)
         experiment = _with_cluster(experiment, scheduler, workers)
         assert experiment.sweep is not None
+        _checked(experiment)
         session.out = _output_dir(config, "sweep", out, overwrite=overwrite, resume=resume)
         with figure_drawer(ctx) as figures:  # the job is imported after the fork
             from rfggd_cli.sweep import run_sweep
@@ -289,9 +307,8 @@ def compare(
         steps = parse_horizons(horizons) if horizons is not None else []
         names = parse_methods(methods) if methods is not None else []
         charge = parse_sensitivity_cost(sensitivity_cost)
-        from rfggd_cli.config import load_config
-
-        experiment = load_config(config, overrides or ())
+        experiment = _load(config, overrides)
+        _checked(experiment)
         session.out = _output_dir(config, "compare", out, overwrite=overwrite)
         with figure_drawer(ctx) as figures:  # the job is imported after the fork
             from rfggd_cli.compare import run_compare
@@ -330,11 +347,15 @@ def validate(
     quiet: QuietOpt = False,
     debug: DebugOpt = False,
 ) -> None:
-    """Check a config and print it resolved (defaults filled, overrides applied)."""
-    with reported(debug):
-        from rfggd_cli.config import load_config
+    """Check a config and print it resolved (defaults filled, overrides applied).
 
-        experiment = load_config(config, overrides or ())
+    A scenario of your own (a module reference, a plugin) is built and run for one step (its
+    model's methods, one QP, one Euler step, one sensitivity pass), so that a mistake in its
+    code shows here, not after a run's work.
+    """
+    with reported(debug):
+        experiment = _load(config, overrides)
+        _checked(experiment)
         if not quiet:
             from rfggd_cli.config import dump_config_yaml
 

@@ -107,7 +107,7 @@ class ExperimentConfig(ConfigModel):
         if not isinstance(data, Mapping):
             return handler(data)
         data = dict(data)
-        problems, spec, block_data = _split_blocks(data, set(cls.model_fields))
+        head, problems, spec, block_data = _split_blocks(data, set(cls.model_fields))
         block = None
         if spec is not None:
             try:
@@ -118,10 +118,10 @@ class ExperimentConfig(ConfigModel):
             model = handler(data)
         except ValidationError as exc:
             names = _param_name_problems(spec, block, data.get("controller"))
-            found = problems_of(exc) + problems
+            found = head + problems_of(exc) + problems
             raise ConfigError(found + [p for p in names if p not in found]) from None
-        if problems:
-            raise ConfigError(problems)
+        if head or problems:
+            raise ConfigError(head + problems)
         model._block = block
         problems = _resolve(model)
         if not problems and model.sweep is not None:
@@ -152,28 +152,34 @@ class ExperimentConfig(ConfigModel):
         return self.adaptation.settings(seed=self.seed, backend=self.controller.backend)
 
 
-def _split_blocks(data: dict[str, Any], fields: set[str]) -> tuple[list[str], Any, Any]:
-    """Take the scenario block out of ``data`` (in place); problems with the scenario name and
-    with blocks of other scenarios; returns (problems, spec or None, the raw block or None).
+def _split_blocks(data: dict[str, Any], fields: set[str]) -> tuple[list[str], list[str], Any, Any]:
+    """Take the scenario block out of ``data`` (in place); returns (the problems with the
+    scenario name, which are reported first; those with blocks of other scenarios; the spec or
+    None; the raw block or None).
 
     Keys that are neither fields nor scenario blocks stay in ``data`` (pydantic reports them as
-    unknown keys).
+    unknown keys), except, when a ``module:NAME`` reference cannot be loaded, the mappings among
+    them: one is the block of the scenario that could not be loaded, and the reference's line is
+    the only one said about it.
     """
     scenario = data.get("scenario")
-    problems: list[str] = []
+    head: list[str] = []
     spec = None
+    unloadable = False
     if isinstance(scenario, str):
         try:
             spec = find_scenario(scenario)
         except ConfigError as exc:
-            problems += exc.problems
+            head += exc.problems
+            unloadable = True
         else:
             if spec is None:
                 known = scenario_names()
-                problems.append(
+                head.append(
                     f"scenario: unknown scenario {scenario!r}{suggest(scenario, known)}; "
                     f"known scenarios: {', '.join(known)}"
                 )
+    problems: list[str] = []
     block_data = None
     names = None
     for key in [k for k in data if isinstance(k, str) and k not in fields]:
@@ -183,7 +189,9 @@ def _split_blocks(data: dict[str, Any], fields: set[str]) -> tuple[list[str], An
         names = scenario_names() if names is None else names
         if key in names and data.pop(key) is not None:
             problems.append(f"{key}: block for scenario `{key}`, but scenario is `{scenario}`")
-    return problems, spec, block_data
+        elif unloadable and isinstance(data.get(key), Mapping):
+            data.pop(key)
+    return head, problems, spec, block_data
 
 
 def _unknown_params(spec: Any, block: Any, names: Any) -> list[str]:

@@ -807,7 +807,8 @@ def check_best_so_far(run_dir: Path) -> dict[str, Any]:
     grid = np.geomspace(1.0, max(float(used.max()), 1.0), 200)
     (ax,) = plot_axes(d)
     assert ax["xscale"] == "log"
-    assert ax["xlabel"] == "budget used (rollouts; a sensitivity pass at its measured cost)"
+    charge = m["sensitivity_cost"]
+    assert ax["xlabel"] == f"budget used (rollouts; a sensitivity pass charged {charge:.3g})"
     assert ax["ylabel"] == "best objective (time to infeasibility, then reward)"
     bands = list(of_type(ax, "FillBetweenPolyCollection"))
     compared = table(run_dir / "compare.csv")

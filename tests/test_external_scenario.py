@@ -317,3 +317,19 @@ def test_a_value_method_that_returns_nothing_is_named_with_the_shape_it_owes(tmp
         "error: scenario pendulum: value() of barrier 'h' returned None, expected an array of "
         "shape (2,), one value per row of x (2 states)\n"
     ))  # fmt: skip
+
+
+def test_load_config_from_python_finds_the_module_beside_the_file(tmp_path: Path) -> None:
+    """The Python API's load_config looks beside the file too, like the CLI (in a fresh
+    interpreter started elsewhere, so that no earlier import helps)."""
+    config = user_project(tmp_path)
+    code = (
+        "import sys; from rfggd_cli import load_config; "
+        "c = load_config(sys.argv[1]); print(c.scenario, list(c.controller.params))"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code, str(config)], cwd=tmp_path / "elsewhere",
+        capture_output=True, text=True, timeout=60, env=checkout_env(),
+    )  # fmt: skip
+    assert (res.returncode, res.stderr) == (0, ""), res.stderr
+    assert res.stdout == "pendulum:SCENARIO ['p1', 'p2']\n"

@@ -19,6 +19,7 @@ from pydantic import ValidationError
 
 from rfggd_cli.config.messages import describe, key_text, kind
 from rfggd_cli.config.models import ExperimentConfig, config_to_dict
+from rfggd_cli.config.registry import reference_dirs
 from rfggd_cli.config.sweep import AxisSpec
 from rfggd_cli.errors import ConfigError
 
@@ -253,7 +254,9 @@ def _read_text(path: Path) -> str:
 
 
 def load_config(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentConfig:
-    """Read a YAML config file, apply ``--set`` overrides and validate it."""
+    """Read a YAML config file, apply ``--set`` overrides and validate it (a ``module:NAME``
+    scenario is looked for in the file's directory first, then as
+    :func:`~rfggd_cli.config.registry.find_scenario` says)."""
     path = Path(path)
     text = _read_text(path)
     try:
@@ -264,7 +267,8 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentCo
         raise ConfigError(f"{path}: not valid YAML: nested too deeply") from None
     if data is None:
         raise ConfigError(f"{path}: top level must be a mapping, but the file is empty")
-    return parse_config(data, overrides, source=str(path))
+    with reference_dirs(path.parent):  # a module:NAME scenario is looked for beside the file
+        return parse_config(data, overrides, source=str(path))
 
 
 def dump_config_yaml(config: ExperimentConfig) -> str:

@@ -50,9 +50,15 @@ def best_so_far_curves(best_so_far_csv: Path) -> dict[str, dict[str, np.ndarray]
 
 
 def plot_best_so_far(
-    best_so_far_csv: Path, out: Path, *, horizon: int | None = None, title: str | None = None
+    best_so_far_csv: Path,
+    out: Path,
+    *,
+    horizon: int | None = None,
+    title: str | None = None,
+    charge: float | None = None,
 ) -> Path:
-    """The figure of the module docstring; returns ``out``."""
+    """The figure of the module docstring; returns ``out``. ``charge``: the rollouts a
+    sensitivity pass was charged (metrics.json's ``sensitivity_cost``), named on the x axis."""
     out = Path(out)
     curves = best_so_far_curves(Path(best_so_far_csv))
     with png_figure(out) as (_, ax):
@@ -68,7 +74,7 @@ def plot_best_so_far(
             ax.axhline(horizon, color="0.35", linestyle=":", linewidth=1, label="horizon")
         log_scale(ax, "x")
         ax.set(
-            xlabel="budget used (rollouts; a sensitivity pass at its measured cost)",
+            xlabel=budget_label(charge),
             ylabel="best objective (time to infeasibility, then reward)",
             title=title or "best objective so far (median, inter-quartile band)",
         )
@@ -77,9 +83,17 @@ def plot_best_so_far(
     return out
 
 
+def budget_label(charge: float | None) -> str:
+    """The x label: rollouts, and what a sensitivity pass was charged when it is known."""
+    if charge is None or not np.isfinite(charge):
+        return "budget used (rollouts; a sensitivity pass as compare.md says)"
+    return f"budget used (rollouts; a sensitivity pass charged {charge:.3g})"
+
+
 def redraw_best_so_far(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """``best_so_far.png`` of a method comparison."""
     steps = number(metrics.get("max_steps"), float("nan"))
+    charge = number(metrics.get("sensitivity_cost"), float("nan"))
     heading = run_title(metrics)
     return [
         plot_best_so_far(
@@ -87,5 +101,6 @@ def redraw_best_so_far(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
             run_dir / "best_so_far.png",
             horizon=int(steps) if np.isfinite(steps) else None,
             title=f"best objective so far, {heading}" if heading else None,
+            charge=charge if np.isfinite(charge) else None,
         )
     ]

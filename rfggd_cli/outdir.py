@@ -65,6 +65,16 @@ _LEGACY_ARTIFACTS = (
     "compare_panels.png",
     "follow.gif",
     "compare_follow.gif",
+    # written before the manifest too (the repository's results/ holds them without one)
+    "horizons.csv",
+    "barriers.png",
+    "bounds.png",
+    "best_so_far.csv",
+    "best_so_far.png",
+    "compare.md",
+    "robustness.csv",
+    "robustness.png",
+    "robust_iterations.csv",
 )
 # the temporary files of rfggd's atomic writes (tempfile.mkstemp: 8 random characters)
 _TEMP_FILE = re.compile(rf"^{re.escape(TMP_PREFIX)}(probe-)?[a-z0-9_]{{8}}(-.+)?$")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from datetime import datetime
 from pathlib import Path
 
@@ -428,3 +429,21 @@ def test_rfggd_never_writes_over_a_file_it_did_not_write(tmp_path: Path) -> None
         f"{tmp_path / 'metrics.json'}: is a directory, where rfggd writes a file; move it away"
     ]
     assert (tmp_path / "metrics.json").is_dir()
+
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in RESULTS.iterdir() if p.is_dir()))
+def test_overwrite_takes_every_file_of_a_shipped_results_directory(
+    tmp_path: Path, name: str
+) -> None:
+    """The repository's results/ directories are runs of rfggd written before the manifest (a
+    fresh clone has none: .gitignore), so `make reproduce` may overwrite them: every name in
+    them is one rfggd wrote then (horizons.csv, bounds.png, ... were not, and make reproduce
+    stopped at results/leader_follower_compare)."""
+    copy = tmp_path / name
+    shutil.copytree(RESULTS / name, copy, ignore=shutil.ignore_patterns(MANIFEST, "*_chunks"))
+    assert is_old_run(copy)
+    assert prepare_output_dir(copy, overwrite=True) == copy
+    assert [p.name for p in copy.iterdir()] == [MANIFEST]

@@ -556,6 +556,7 @@ def bench_expression_systems(rows):
         )
 
 
+from bench.compile_costs import bench_compile  # noqa: E402
 from bench.qp_parity import bench_qp150, bench_qp_eq  # noqa: E402
 from bench.single_step import bench_online_step, bench_single_step  # noqa: E402
 
@@ -573,6 +574,7 @@ BENCHES = {
     "cluster": bench_cluster,
     "step": bench_single_step,
     "online_step": bench_online_step,
+    "compile": bench_compile,
 }
 
 

@@ -1,36 +1,58 @@
 """``python -m rfggd_cli.warmup``: compile and cache every numba kernel once (``make setup``).
 
-The QP layer's kernels (:func:`rfggd_cli.qp.warmup.warm_up`: every specialisation it uses) and
-the compiled rows of the scenarios that have them (the leader-follower, with and without bound
-rows), so that the first ``rfggd run`` after an install pays no compilation.
+The QP layer's kernels (:func:`rfggd_cli.qp.warmup.warm_up`) in its two parts, each in its own
+process at once (numba compiles in one thread; two cores compile two parts), the compiled rows
+of the scenarios that have them (the leader-follower, with and without bound rows) beside the
+smaller part, so that the first ``rfggd run`` after an install pays no compilation. A kernel
+another part needs too (a leaf of both) is compiled by both; numba writes each cache file whole
+(a temporary file renamed), so the two agree.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
 
+from rfggd_cli.qp.warmup import PARTS
 from rfggd_cli.qp.warmup import warm_up as warm_up_qp
-from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
-from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
 
 
 def warm_up_scenario_kernels() -> None:
     """The leader-follower's compiled rows, with and without bound rows."""
+    from rfggd_cli.scenarios import _leader_follower_kernel as leader_follower_kernel
+    from rfggd_cli.scenarios.leader_follower import leader_follower_scenario
+
     for bounds in ({}, {"v": (-4.0, 4.0)}):
         sc = leader_follower_scenario(input_bounds=bounds)
         x, theta = np.tile(sc.x0, (2, 1)), np.tile(sc.theta0, (2, 1))
         leader_follower_kernel.step_data(sc.controller, 0.0, x, theta)
 
 
+def warm_up_part(part: str) -> None:
+    """One part of the QP kernels (the scenario kernels with the second)."""
+    warm_up_qp(part)
+    if part == PARTS[-1]:
+        warm_up_scenario_kernels()
+
+
 def warm_up() -> float:
-    """Compile every kernel; returns the seconds it took."""
+    """Compile every kernel, the parts in parallel processes; returns the seconds it took."""
     start = time.perf_counter()
-    warm_up_qp()
-    warm_up_scenario_kernels()
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "rfggd_cli.warmup", "--part", part])
+        for part in PARTS
+    ]
+    failed = [part for part, proc in zip(PARTS, procs, strict=True) if proc.wait() != 0]
+    if failed:
+        raise SystemExit(f"the warm-up of {', '.join(failed)} failed (its error is above)")
     return time.perf_counter() - start
 
 
 if __name__ == "__main__":
-    print(f"numba kernels compiled and cached in {warm_up():.1f} s")
+    if sys.argv[1:2] == ["--part"] and sys.argv[2:3] and sys.argv[2] in PARTS:
+        warm_up_part(sys.argv[2])
+    else:
+        print(f"numba kernels compiled and cached in {warm_up():.1f} s")

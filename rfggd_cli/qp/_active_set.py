@@ -50,7 +50,7 @@ from rfggd_cli.qp._linalg import givens
 DEPENDENT_TOL = 1e-12  # ‖d₂‖ ≤ DEPENDENT_TOL·‖d‖: the normal lies in the span of the working set
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def row_tol(M, rhs, x, i):
     """Feasibility tolerance of row i of M x ≤ rhs (or = rhs) at x."""
     s = abs(rhs[i])
@@ -59,7 +59,7 @@ def row_tol(M, rhs, x, i):
     return 1e-10 * (1.0 + s)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _directions(J, R, normal, m, d, z, r, jnorm):
     """d = Jᵀ n, z = J₂ d₂, r = R⁻¹ d₁; returns (‖d₂‖, the dependence threshold of ‖d₂‖)."""
     n = J.shape[0]
@@ -91,7 +91,7 @@ def _directions(J, R, normal, m, d, z, r, jnorm):
     return np.sqrt(d2), thr
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _add(J, R, d, m):
     """Append the constraint of d = Jᵀ n_p to the factorisation (Givens on J₂); m -> m + 1."""
     n = J.shape[0]
@@ -109,7 +109,7 @@ def _add(J, R, d, m):
         R[a, m] = d[a]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _drop(J, R, k, m):
     """Remove working-set position k (of m) from R and rotate J₁ back to triangular form."""
     n = J.shape[0]
@@ -134,7 +134,7 @@ def _drop(J, R, k, m):
             J[i, col + 1] = -s * a + c * bb
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _certificate(ws_row, ws_sign, r, m, p_row, p_sign, y, nu, me):
     """y = e_p − Σ_a r_a e_a (signs of oriented equalities folded into ν)."""
     for i in range(y.shape[0]):
@@ -153,7 +153,7 @@ def _certificate(ws_row, ws_sign, r, m, p_row, p_sign, y, nu, me):
             y[row - me] -= r[a]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _certified(G, h, A, b, x, y, nu):
     """The Farkas check of :mod:`rfggd_cli.qp._certify` at the iterate x."""
     xn = 0.0
@@ -162,7 +162,7 @@ def _certified(G, h, A, b, x, y, nu):
     return farkas_radius(G, h, A, b, y, nu) >= FARKAS_RADIUS * (1.0 + xn)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _unconstrained(J, c, x):
     """x = −J Jᵀ c, the minimiser of ½xᵀHx + cᵀx (H⁻¹ = J Jᵀ); returns ‖J‖_F."""
     n = J.shape[0]
@@ -182,7 +182,7 @@ def _unconstrained(J, c, x):
     return jnorm
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _add_equalities(J, R, G, h, A, b, x, u, ws_row, ws_sign, eq_used, work, jnorm, cert):
     """Add each equality to the working set with a full step (oriented towards its residual);
     one implied by those already held is redundant and skipped. Returns (m, the equalities
@@ -192,7 +192,7 @@ def _add_equalities(J, R, G, h, A, b, x, u, ws_row, ws_sign, eq_used, work, jnor
     normal, d, z, r = work
     y_cert, nu_cert = cert
     skipped = 0
-    m = 0
+    m = np.int64(0)  # not the literal 0: one compiled _directions, _add, _certificate, not two
     for k in range(me):
         v = -b[k]
         for j in range(n):
@@ -223,7 +223,7 @@ def _add_equalities(J, R, G, h, A, b, x, u, ws_row, ws_sign, eq_used, work, jnor
     return m, skipped, -1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _most_violated(G, h, x, act, aside):
     """The inequality violated most beyond its rounding tolerance (not in the working set, not
     set aside), or −1 when none is."""
@@ -243,7 +243,7 @@ def _most_violated(G, h, x, act, aside):
     return worst
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _step_lengths(G, h, x, ip, ws_row, r, u, m, me, d2, thr):
     """(t1, the working-set entry that blocks at t1, t2): the dual step t1 after which an
     inequality's multiplier reaches 0, and the primal step t2 that satisfies constraint ip
@@ -266,7 +266,7 @@ def _step_lengths(G, h, x, ip, ws_row, r, u, m, me, d2, thr):
     return t1, kblock, t2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _drop_entry(J, R, ws_row, ws_sign, u, act, kblock, m, me):
     """Drop working-set entry ``kblock`` (an inequality); returns the new size."""
     act[ws_row[kblock] - me] = False
@@ -280,7 +280,7 @@ def _drop_entry(J, R, ws_row, ws_sign, u, act, kblock, m, me):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _multipliers(ws_row, ws_sign, u, m, me, lam, nu):
     """ν and λ from the working set's multipliers (of the oriented normals)."""
     for a in range(m):
@@ -291,7 +291,7 @@ def _multipliers(ws_row, ws_sign, u, m, me, lam, nu):
             lam[row - me] = max(u[a], 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def dual_active_set(J, c, G, h, A, b, x, lam, nu, act, eq_used, y_cert, nu_cert, max_iter):
     """Goldfarb–Idnani on min ½xᵀHx + cᵀx s.t. Ax = b, Gx ≤ h, with J = L⁻ᵀ on entry.
 

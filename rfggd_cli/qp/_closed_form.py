@@ -6,7 +6,7 @@ The feasible set is the interval [lo, hi], lo = max over g_i < 0 of h_i/g_i, hi 
 g_i > 0 of h_i/g_i (the car's QP has this shape). This module computes, with NumPy's
 elementwise IEEE arithmetic in the same order of operations, exactly what the compiled kernel
 computes for such a problem (``_one_variable.solve_1d``, ``_one_variable.verify_1d``,
-``_kernels._solve_and_mark``), bit for bit, so that the answers do not depend on which one ran
+``_kernels._mark``), bit for bit, so that the answers do not depend on which one ran
 (``tests/qp/test_closed_form.py``). It needs no numba: a process whose QPs all have this shape
 (``rfggd run configs/car.yaml``) never imports or initialises it.
 

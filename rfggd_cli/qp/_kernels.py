@@ -1,4 +1,4 @@
-r"""Compiled kernels of the fast QP path (numba, one problem per call, batches in ``prange``).
+r"""Compiled kernels of the fast QP path (numba, one problem per call, large batches in threads).
 
 Problem:  min_z ½ zᵀPz + qᵀz  s.t.  G z ≤ h,  A z = b,   P symmetric PSD (P = 0 is an LP).
 
@@ -28,20 +28,26 @@ Algorithm
 
 Status codes are those of :class:`~rfggd_cli.qp.status.QPStatus`, detail codes those of
 :class:`~rfggd_cli.qp.status.QPDetail`.
+
+Compilation
+-----------
+numba compiles a kernel with everything it calls, and a first run pays for it, so the kernels
+are cut where a run can do without a part: :func:`_solve_range` (one batch, serial; a large
+batch in slices on threads, as it releases the GIL, instead of a second ``parallel=True``
+copy of the whole solver) settles every problem with a strictly convex P; the proximal-point
+path is :func:`_solve_proximal`, compiled only when a problem needs it (a CBF-CLF-QP with a
+positive definite P never does). The helpers carry no Python wrapper
+(``no_cpython_wrapper``): only compiled code calls them. Measured in
+:mod:`rfggd_cli.qp.compiling`.
 """
 
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 
-import numba
 import numpy as np
-from numba import njit, prange
-
-# numba's own work queue: OpenMP worker threads spin after each parallel region and take the
-# core from the Python thread that builds the next step's QPs (seen as 5x slower sweeps).
-if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "workqueue"
+from numba import njit
 
 from rfggd_cli.qp import threads
 from rfggd_cli.qp._active_set import dual_active_set
@@ -57,12 +63,15 @@ from rfggd_cli.qp._codes import (
     OPTIMAL,
     UNBOUNDED,
 )
-from rfggd_cli.qp._linalg import cholesky, inverse_transpose_lower
+from rfggd_cli.qp._linalg import cholesky, copy_matrix, copy_vector, inverse_transpose_lower
 from rfggd_cli.qp._one_variable import solve_1d, verify_1d
 from rfggd_cli.qp._polish import polish, verify_optimal
 from rfggd_cli.qp.compiling import note_compiling
 
 POLISH_ALWAYS_MAX = 200  # n + p + m up to which the strictly convex path always polishes
+CHUNKS = 16  # slices of a large batch, shared out among the threads
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+PROXIMAL = -2  # status of a problem left for the proximal-point kernel (never returned)
 
 
 @njit(cache=True)
@@ -116,9 +125,11 @@ def _data_check(P, q, G, h, A, b):
     return -1, 0
 
 
-@njit(cache=True)
-def solve_one(P, q, G, h, A, b, z, lam, nu, act, max_outer):
-    """Solve one QP; writes z, λ, ν, act (working set) and returns (status, detail)."""
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def solve_one(P, q, G, h, A, b, z, lam, nu, act):
+    """Solve one QP; writes z, λ, ν, act (working set) and returns (status, detail), or
+    (PROXIMAL, ·) when P is only PSD or the dual method did not converge: the problem is then
+    for :func:`_solve_proximal`, compiled only when a problem needs it."""
     n = P.shape[0]
     p = G.shape[0]
     me = A.shape[0]
@@ -145,16 +156,12 @@ def solve_one(P, q, G, h, A, b, z, lam, nu, act, max_outer):
         if st != NOT_CONVERGED:
             return st, det
         # an ill-conditioned H can defeat the dual method (iterates of 1e10 that cancel): the
-        # proximal-point path works on the well-conditioned H + ρI; keep the first verdict if
-        # it does not settle the problem either
-        st2, det2 = _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer)
-        if st2 != NOT_CONVERGED:
-            return st2, det2
-        return st, det
-    return _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer)
+        # proximal-point path works on the well-conditioned H + ρI (its verdict "not
+        # converged" is this path's, D_NOT_CONVERGED, so it is the answer either way)
+    return PROXIMAL, D_NOT_CONVERGED
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _strictly_convex(P, q, G, h, A, b, L, z, lam, nu, act):
     """Goldfarb–Idnani on P = L Lᵀ, polish, verification."""
     n = P.shape[0]
@@ -171,7 +178,7 @@ def _strictly_convex(P, q, G, h, A, b, L, z, lam, nu, act):
         # large problems: the QR-factorised dual method is already accurate; the O((n+m)³)
         # polish runs only if its answer does not verify
         large = n + p + me > POLISH_ALWAYS_MAX
-        if large and verify_optimal(P, q, G, h, A, b, z, lam, nu, 0)[0] == OPTIMAL:
+        if large and verify_optimal(P, q, G, h, A, b, z, lam, nu, np.int64(0))[0] == OPTIMAL:
             return OPTIMAL, D_SOLVED
         polish(P, q, G, h, A, b, act, eq_used, z, lam, nu)
         return verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
@@ -180,7 +187,7 @@ def _strictly_convex(P, q, G, h, A, b, L, z, lam, nu, act):
     return st, D_NOT_CONVERGED
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer):
     """Proximal-point iterations with Goldfarb–Idnani subproblems on H + ρI (H = sym(P))."""
     n = P.shape[0]
@@ -213,22 +220,22 @@ def _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer):
     for _ in range(max_outer):
         for j in range(n):
             c[j] = q[j] - rho * zk[j]
-        J[:, :] = J0
+        copy_matrix(J0, J)
         st, aside = dual_active_set(J, c, G, h, A, b, z, lam, nu, act, eq_used, y, ynu, max_gi)
         if st == INFEASIBLE:
             return st, D_CERTIFIED
         if st != OPTIMAL:
             return st, D_NOT_CONVERGED
-        zc[:] = z
-        lc[:] = lam
-        nc[:] = nu
+        copy_vector(z, zc)
+        copy_vector(lam, lc)
+        copy_vector(nu, nc)
         if polish(P, q, G, h, A, b, act, eq_used, z, lam, nu):
             st, det = verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
             if st == OPTIMAL:
                 return st, det
-        z[:] = zc
-        lam[:] = lc
-        nu[:] = nc
+        copy_vector(zc, z)
+        copy_vector(lc, lam)
+        copy_vector(nc, nu)
         # a non-unique solution (singular KKT system: no polish) is accepted as soon as the
         # iterate itself verifies: its stationarity error is ρ‖z − z_k‖
         st, det = verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
@@ -244,14 +251,13 @@ def _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer):
             return UNBOUNDED, D_CERTIFIED
         if dn <= 1e-13 * zn:
             return verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
-        zk[:] = z
+        copy_vector(z, zk)
     return NOT_CONVERGED, D_NOT_CONVERGED
 
 
-@njit(cache=True)
-def _solve_and_mark(P, q, G, h, A, b, z, lam, nu, act, max_outer, act_tol):
-    """solve_one, then NaN-out failures and set act = {λ_i > τ}, τ = act_tol · max(1, ‖λ‖_∞)."""
-    st, det = solve_one(P, q, G, h, A, b, z, lam, nu, act, max_outer)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def _mark(st, z, lam, nu, act, act_tol):
+    """NaN-out a failure, else set act = {λ_i > τ}, τ = act_tol · max(1, ‖λ‖_∞)."""
     p = lam.shape[0]
     if st != OPTIMAL:
         for j in range(z.shape[0]):
@@ -261,50 +267,62 @@ def _solve_and_mark(P, q, G, h, A, b, z, lam, nu, act, max_outer, act_tol):
             act[i] = False
         for k in range(nu.shape[0]):
             nu[k] = np.nan
-        return st, det
+        return
     lmax = 1.0
     for i in range(p):
         lmax = max(lmax, lam[i])
     for i in range(p):
         act[i] = lam[i] > act_tol * lmax
-    return st, det
 
 
-@njit(cache=True)
-def _solve_range(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer, act_tol):
-    """Serial batch; returns the number of problems not solved to ``optimal``."""
+@njit(cache=True, nogil=True)
+def _solve_range(P, q, G, h, A, b, z, lam, nu, act, status, detail, act_tol):
+    """Serial batch; returns the number of problems not solved to ``optimal`` (those left
+    ``PROXIMAL`` among them)."""
     bad = 0
     for k in range(P.shape[0]):
-        status[k], detail[k] = _solve_and_mark(
-            P[k], q[k], G[k], h[k], A[k], b[k], z[k], lam[k], nu[k], act[k], max_outer, act_tol
-        )
-        if status[k] != OPTIMAL:
+        st, det = solve_one(P[k], q[k], G[k], h[k], A[k], b[k], z[k], lam[k], nu[k], act[k])
+        status[k], detail[k] = st, det
+        if st != PROXIMAL:
+            _mark(st, z[k], lam[k], nu[k], act[k], act_tol)
+        if st != OPTIMAL:
             bad += 1
     return bad
 
 
-@njit(cache=True, parallel=True)
-def _solve_parallel(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer, nchunks, act_tol):
-    B = P.shape[0]
-    size = (B + nchunks - 1) // nchunks
-    for c in prange(nchunks):
-        lo = c * size
-        hi = min(B, lo + size)
-        for k in range(lo, hi):
-            status[k], detail[k] = _solve_and_mark(
-                P[k],
-                q[k],
-                G[k],
-                h[k],
-                A[k],
-                b[k],
-                z[k],
-                lam[k],
-                nu[k],
-                act[k],
-                max_outer,
-                act_tol,
-            )
+@njit(cache=True, nogil=True)
+def _solve_proximal(P, q, G, h, A, b, z, lam, nu, act, status, detail, index, max_outer,
+                    act_tol):  # fmt: skip
+    """The problems ``index`` of a batch (left ``PROXIMAL`` by :func:`_solve_range`) by the
+    proximal-point path on H = sym(P)."""
+    n = P.shape[1]
+    H = np.empty((n, n))
+    for k in index:
+        for i in range(n):
+            for j in range(n):
+                H[i, j] = 0.5 * (P[k, i, j] + P[k, j, i])
+        st, det = _proximal_point(P[k], q[k], G[k], h[k], A[k], b[k], H, z[k], lam[k], nu[k],
+                                  act[k], max_outer)  # fmt: skip
+        status[k], detail[k] = st, det
+        _mark(st, z[k], lam[k], nu[k], act[k], act_tol)
+
+
+def solve_into(arrays: tuple, max_outer: int, act_tol: float, workers: int = 1) -> int:
+    """Solve the batch ``arrays`` = (P, q, G, h, A, b, z, λ, ν, act, status, detail) in place
+    (:func:`solve_batch`), in ``workers`` threads; returns the number not ``optimal``."""
+    note_compiling(_solve_range)
+    if workers > 1:
+        _solve_threads(workers, arrays, act_tol)
+        bad = int(np.count_nonzero(arrays[10]))
+    else:
+        bad = _solve_range(*arrays, act_tol)
+    if bad:
+        index = np.flatnonzero(arrays[10] == PROXIMAL)
+        if index.size:
+            note_compiling(_solve_proximal)
+            _solve_proximal(*arrays, index, max_outer, act_tol)
+            bad = int(np.count_nonzero(arrays[10]))
+    return bad
 
 
 def solve_batch(
@@ -326,13 +344,34 @@ def solve_batch(
     status = np.empty(B, dtype=np.int8)
     detail = np.empty(B, dtype=np.int8)
     limit = threads.thread_limit()  # local Dask workers batch on their share of the cores
-    if B >= parallel_threshold and (limit is None or limit > 1):
-        if limit is not None:
-            numba.set_num_threads(min(limit, numba.config.NUMBA_NUM_THREADS))
-        note_compiling(_solve_parallel)
-        _solve_parallel(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer, 16, act_tol)
-        bad = int(np.count_nonzero(status))
-    else:
-        note_compiling(_solve_range)
-        bad = _solve_range(P, q, G, h, A, b, z, lam, nu, act, status, detail, max_outer, act_tol)
+    workers = min(limit or _CORES, _CORES) if B >= parallel_threshold else 1
+    arrays = (P, q, G, h, A, b, z, lam, nu, act, status, detail)
+    bad = solve_into(arrays, max_outer, act_tol, workers)
     return z, lam, nu, act, status, detail, bad
+
+
+def _solve_threads(workers: int, arrays: tuple, act_tol: float) -> None:
+    """:func:`_solve_range` on ``CHUNKS`` slices of the batch (axis 0) in ``workers`` threads:
+    the kernel releases the GIL, and each problem is solved by the same machine code as in a
+    serial batch, so the answers are the serial ones bit for bit."""
+    B = arrays[0].shape[0]
+    size = (B + CHUNKS - 1) // CHUNKS
+    pool = _pool(workers)
+    futures = [
+        pool.submit(_solve_range, *(a[lo : lo + size] for a in arrays), act_tol)
+        for lo in range(0, B, size)
+    ]
+    for f in futures:
+        f.result()
+
+
+_POOLS: dict[tuple[int, int], ThreadPoolExecutor] = {}  # (pid, workers): the threads of a process
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """This process's pool of ``workers`` threads (a forked child makes its own: the parent's
+    threads do not exist in it)."""
+    key = (os.getpid(), workers)
+    if key not in _POOLS:
+        _POOLS[key] = ThreadPoolExecutor(workers, thread_name_prefix="rfggd-qp")
+    return _POOLS[key]

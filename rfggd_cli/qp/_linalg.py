@@ -8,6 +8,9 @@ r"""Small dense linear algebra for the compiled QP kernels (numba, float64, one 
 * ``lu_solve(K, b, x)``: K x = b by Gaussian elimination with partial pivoting; refuses a pivot
   below ``1e-13 · max|K_ij|`` (numerically singular K); ``lu_solve_inplace`` overwrites K, b.
 * ``givens(a, b)``: (c, s, r) with [c s; −s c][a; b] = [r; 0].
+* ``copy_vector(src, dst)``, ``copy_matrix(src, dst)``: dst = src element by element, for arrays
+  of one shape. numba's slice assignment ``dst[:] = src`` broadcasts and builds its shape-error
+  message from strings: 4.7 s of compilation for one ``J[:, :] = J0`` (measured, numba 0.68).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def cholesky(H, L):
     """Lower Cholesky factor of H into L; False when a pivot is not safely positive."""
     n = H.shape[0]
@@ -42,7 +45,7 @@ def cholesky(H, L):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def inverse_transpose_lower(L, J):
     """J = L⁻ᵀ for a lower-triangular L with a nonzero diagonal (J is upper triangular)."""
     n = L.shape[0]
@@ -59,13 +62,13 @@ def inverse_transpose_lower(L, J):
             J[i, j] = -s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def lu_solve(K, b, x):
     """Solve K x = b by Gaussian elimination with partial pivoting; False if K is singular."""
     return lu_solve_inplace(K.copy(), b.copy(), x)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def lu_solve_inplace(A, r, x):
     """``lu_solve`` that overwrites A and r (no allocation)."""
     m = A.shape[0]
@@ -100,10 +103,25 @@ def lu_solve_inplace(A, r, x):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def givens(a, b):
     """(c, s, r) with [c s; −s c] [a; b] = [r; 0]."""
     if b == 0.0:
         return 1.0, 0.0, a
     r = np.hypot(a, b)
     return a / r, b / r, r
+
+
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def copy_vector(src, dst):
+    """dst[i] = src[i] for vectors of one length."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def copy_matrix(src, dst):
+    """dst[i, j] = src[i, j] for matrices of one shape."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]

@@ -26,7 +26,7 @@ from rfggd_cli.qp._codes import (
 from rfggd_cli.qp.status import KKT_TOL
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def solve_1d(P, q, G, h, z, lam):
     """n = 1 in closed form: the feasible set is an interval [lo, hi] (the car's LP).
 
@@ -91,7 +91,7 @@ def solve_1d(P, q, G, h, z, lam):
     return OPTIMAL, D_SOLVED
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def verify_1d(P, q, G, h, z, lam):
     """The KKT check of :mod:`rfggd_cli.qp._certify` for the 1-D closed form, in one pass."""
     a = P[0, 0]

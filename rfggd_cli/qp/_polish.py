@@ -19,7 +19,7 @@ from rfggd_cli.qp._linalg import lu_solve_inplace
 from rfggd_cli.qp.status import KKT_TOL
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def polish(P, q, G, h, A, b, act, eq_used, z, lam, nu):
     """Exact KKT solve of the original problem on the working set; True if it verifies."""
     n = P.shape[0]
@@ -89,7 +89,7 @@ def polish(P, q, G, h, A, b, act, eq_used, z, lam, nu):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def verify_optimal(P, q, G, h, A, b, z, lam, nu, aside):
     """OPTIMAL only with a KKT residual ≤ KKT_TOL; a failure after constraints were set aside
     as uncertified-infeasible is reported as such (``UNCERTIFIED``)."""

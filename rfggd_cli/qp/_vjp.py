@@ -18,7 +18,7 @@ from numba import njit
 from rfggd_cli.qp._linalg import lu_solve_inplace
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _vjp_one(P, G, A, z, lam, nu, act, v, dP, dq, dG, dh, dA, db):
     """Reverse-mode KKT sensitivity of one problem on its active set (see qp.kkt).
 

@@ -5,12 +5,12 @@ r"""One QP at a time, without the batch's overhead: :class:`SingleQP`.
 :func:`rfggd_cli.qp.batch.solve_arrays` stacks a batch, checks its shapes, allocates its
 outputs and dispatches on its size: ~15 µs for one small problem. A controller that solves one
 QP of a fixed shape per step needs none of that: :class:`SingleQP` holds P and preallocated
-z, λ, ν, the working set and the empty equality block, and calls the same compiled kernel
-(:func:`rfggd_cli.qp._kernels._solve_and_mark`) on them, so its answers are solve_arrays'
-answers bit for bit (tests/qp/test_single.py). What the kernel does not settle (not converged,
-uncertified infeasibility, a KKT residual above tolerance) goes to Clarabel exactly as in
-solve_arrays (:func:`rfggd_cli.qp.batch.solve_batch`), and so does a problem of the size
-dispatch's large and sparse kind.
+z, λ, ν, the working set and the empty equality block as a batch of one, and calls the same
+compiled kernel (:func:`rfggd_cli.qp._kernels.solve_into`) on them, so its answers are
+solve_arrays' answers bit for bit (tests/qp/test_single.py). What the kernel does not settle
+(not converged, uncertified infeasibility, a KKT residual above tolerance) goes to Clarabel
+exactly as in solve_arrays (:func:`rfggd_cli.qp.batch.solve_batch`), and so does a problem of
+the size dispatch's large and sparse kind.
 
 The arrays returned are this object's buffers, overwritten by the next call: copy what you
 keep.
@@ -22,7 +22,6 @@ import numpy as np
 
 from rfggd_cli.qp import _kernels
 from rfggd_cli.qp.batch import _FALLBACK, ACT_TOL, ArraySolution, _large_and_sparse, solve_batch
-from rfggd_cli.qp.compiling import note_compiling
 from rfggd_cli.qp.status import QPStatus
 
 MAX_OUTER = 200  # proximal-point steps, as _kernels.solve_batch
@@ -41,7 +40,10 @@ class SingleQP:
         self.status, self.detail = int(QPStatus.OPTIMAL), 0
         self.note: str | None = None  # Clarabel's verdict when it answered
         self._sparse: bool | None = None
-        note_compiling(_kernels._solve_and_mark)  # one line if the kernel is not cached yet
+        # the kernel's batch of one: views of the buffers above (written through)
+        self._codes = np.zeros((2, 1), dtype=np.int8)  # status, detail
+        self._fixed = (self.P[None], self.A[None], self.b[None])
+        self._out = (self.z[None], self.lam[None], self.nu[None], self.active[None], *self._codes)
 
     def solve(
         self, q: np.ndarray, G: np.ndarray, h: np.ndarray
@@ -53,11 +55,11 @@ class SingleQP:
         self.note = None
         if self._sparse:
             return self._batch(q, G, h)
-        st, det = _kernels._solve_and_mark(
-            self.P, q, G, h, self.A, self.b, self.z, self.lam, self.nu, self.active, MAX_OUTER,
-            ACT_TOL["fast"],
-        )  # fmt: skip
-        self.status, self.detail = int(st), int(det)
+        P, A, b = self._fixed
+        _kernels.solve_into((P, q[None], G[None], h[None], A, b, *self._out), MAX_OUTER,
+                            ACT_TOL["fast"])  # fmt: skip
+        st, det = int(self._codes[0, 0]), int(self._codes[1, 0])
+        self.status, self.detail = st, det
         if st != QPStatus.OPTIMAL and det in _FALLBACK:
             return self._batch(q, G, h)
         return self.z, self.lam, self.status, self.active

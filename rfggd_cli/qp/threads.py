@@ -1,4 +1,4 @@
-"""How many threads the compiled kernel's parallel batches may use in this process.
+"""How many threads the compiled kernel's large batches may use in this process.
 
 Local Dask workers share the machine's cores (:mod:`rfggd_cli.cluster`): two workers with two
 threads each on two cores took 2.4 s for what one thread each did in 1.7 s. The limit is set in
@@ -20,7 +20,7 @@ def _from_environment() -> int | None:
     return int(text) if text.isdigit() and int(text) > 0 else None
 
 
-_LIMIT: int | None = _from_environment()  # threads of the parallel kernel (None: numba's own)
+_LIMIT: int | None = _from_environment()  # threads of a large batch (None: one per core)
 
 
 def limit_threads(n: int | None) -> int | None:

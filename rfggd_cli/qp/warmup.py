@@ -1,12 +1,15 @@
 """Compile and cache the QP layer's numba kernels once (:mod:`rfggd_cli.warmup`, ``make setup``).
 
 numba compiles a kernel on its first call and caches the machine code under ``__pycache__``;
-doing it at install time keeps the first ``rfggd run`` from paying ~30 s of compilation. Every
-specialisation the QP layer uses is exercised: serial and parallel batches, n = 1 and n > 1,
-with and without equalities (m = 0 and m > 0), strictly convex and PSD (proximal-point) P, the
-infeasible (certificate) and unbounded paths, the single-problem entry
-(:mod:`rfggd_cli.qp.single`), the backward kernel, and the checks that verify Clarabel's
-answers (called from Python on single problems).
+doing it at install time keeps the first ``rfggd run`` from paying it. The kernels come in two
+parts that share no top-level kernel, so that :mod:`rfggd_cli.warmup` compiles them in two
+processes at once:
+
+* ``"batch"``: :func:`~rfggd_cli.qp._kernels._solve_range` (every strictly convex problem,
+  serial and threaded batches, n = 1 and n > 1, with and without equalities, the infeasible
+  path with its certificate, the single-problem entry :mod:`rfggd_cli.qp.single`);
+* ``"rest"``: the proximal-point kernel for PSD P (LPs), the backward kernel, and the checks
+  that verify Clarabel's answers (called from Python on single problems).
 """
 
 from __future__ import annotations
@@ -17,26 +20,49 @@ import numpy as np
 
 from rfggd_cli.qp import _kernels, _vjp, batch, single
 
+PARTS = ("batch", "rest")
 
-def warm_up() -> float:
-    """Call every kernel on small problems of every path; returns the seconds it took."""
+
+def _problems(n: int, p: int, m: int, B: int, scale: float) -> tuple[np.ndarray, ...]:
+    """P = scale·I, q = 1, G = the first p rows of [I; −I], h = 1 (the first row −2 when the
+    rows allow: one infeasible problem), A = 1, b = 0, as (B, ...) C arrays."""
+    P = np.broadcast_to(scale * np.eye(n), (B, n, n)).copy()
+    q = np.ones((B, n))
+    G = np.broadcast_to(np.vstack([np.eye(n), -np.eye(n)])[:p], (B, p, n)).copy()
+    h = np.ones((B, p))
+    h[0, 0] = -2.0 if p > n else h[0, 0]
+    return P, q, G, h, np.ones((B, m, n)), np.zeros((B, m))
+
+
+SHAPES = ((1, 2, 0), (3, 4, 0), (3, 4, 1))  # (n, p, m)
+
+
+def warm_up(part: str | None = None) -> float:
+    """Call the kernels of ``part`` (None: both) on small problems of every path; returns the
+    seconds it took."""
     start = time.perf_counter()
-    for n, p, m in ((1, 2, 0), (3, 4, 0), (3, 4, 1)):
-        for B in (1, 300):
-            for scale in (1.0, 0.0):  # strictly convex, then an LP (proximal point)
-                P = np.broadcast_to(scale * np.eye(n), (B, n, n)).copy()
-                q = np.ones((B, n))
-                G = np.broadcast_to(np.vstack([np.eye(n), -np.eye(n)])[:p], (B, p, n)).copy()
-                h = np.ones((B, p))
-                h[0, 0] = -2.0 if p > n else h[0, 0]  # one infeasible problem when rows allow
-                A = np.ones((B, m, n))
-                b = np.zeros((B, m))
-                z, lam, nu, act, *_ = _kernels.solve_batch(P, q, G, h, A, b)
-                if m == 0:  # the single-problem entry (qp/single.py) calls the kernel itself
-                    single.solve_single(P[0], q[0], G[0], h[0])
-                z = np.nan_to_num(z)
-                _vjp.vjp_batch(P, G, A, z, np.nan_to_num(lam), np.nan_to_num(nu), act, q)
-    # Clarabel's answers verified: optimal (polish, KKT), infeasible (Farkas), unbounded
+    if part in (None, "batch"):
+        for n, p, m in SHAPES:
+            for B in (1, 300):
+                arrays = _problems(n, p, m, B, 1.0)
+                _kernels.solve_batch(*arrays)
+                if m == 0:  # the single-problem entry (qp/single.py)
+                    single.solve_single(*(a[0] for a in arrays[:4]))
+    if part in (None, "rest"):
+        for n, p, m in SHAPES:
+            P, q, G, h, A, b = _problems(n, p, m, 2, 0.0)  # an LP: the proximal-point path
+            z, lam, nu = np.empty((2, n)), np.empty((2, p)), np.empty((2, m))
+            act, codes = np.zeros((2, p), dtype=np.bool_), np.zeros((2, 2), dtype=np.int8)
+            _kernels._solve_proximal(P, q, G, h, A, b, z, lam, nu, act, *codes,
+                                     np.arange(2), 200, 1e-9)  # fmt: skip
+            z, lam, nu = np.zeros((2, n)), np.zeros((2, p)), np.zeros((2, m))
+            _vjp.vjp_batch(P, G, A, z, lam, nu, act, q)
+        _clarabel_checks()
+    return time.perf_counter() - start
+
+
+def _clarabel_checks() -> None:
+    """Clarabel's answers verified: optimal (polish, KKT), infeasible (Farkas), unbounded."""
     P = np.stack([np.eye(2), np.eye(2), np.zeros((2, 2))])
     q = np.array([[1.0, 1.0], [0.0, 0.0], [-1.0, 0.0]])
     G = np.stack(
@@ -44,14 +70,7 @@ def warm_up() -> float:
     )
     h = np.array([[1.0, 1.0], [0.0, -1.0], [1.0, 1.0]])
     for m in (0, 1):
-        A = np.ones((3, m, 2))
-        b = np.zeros((3, m))
-        batch.solve_batch(P, q, G, h, A, b, backend="clarabel")
-    return time.perf_counter() - start
+        batch.solve_batch(P, q, G, h, np.ones((3, m, 2)), np.zeros((3, m)), backend="clarabel")
 
 
-__all__ = ["warm_up"]
-
-if __name__ == "__main__":
-    print(f"QP kernels compiled and cached in {warm_up():.1f} s (every kernel, the scenarios' "
-          "compiled rows too: python -m rfggd_cli.warmup)")  # fmt: skip
+__all__ = ["PARTS", "warm_up"]

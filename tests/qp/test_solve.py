@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rfggd_cli.qp import solve_qp
+from rfggd_cli.qp.status import QPStatus
 from tests import reference
 from tests.qp.conftest import assert_matches_reference, cvxpy_clarabel, random_problem
 
@@ -147,3 +148,35 @@ def test_nearly_parallel_active_rows_fall_back_cleanly():
             np.testing.assert_allclose(sol.z.numpy(), z_ref, atol=1e-6)
         else:
             assert sol.status == "infeasible"
+
+
+def test_a_batch_in_threads_is_the_serial_batch_bit_for_bit():
+    """A large batch is cut into slices solved in threads (the kernel releases the GIL): the
+    same answers as one serial pass, NaNs where they are, the proximal-point problems (PSD P,
+    solved after the threads by their own kernel) and infeasible ones included."""
+    from rfggd_cli.qp import _kernels
+
+    rng = np.random.default_rng(11)
+    B, n, p = 700, 3, 6
+    M = rng.standard_normal((B, n, n))
+    P = M @ M.transpose(0, 2, 1)
+    P[::4] = 0.0  # LPs: the proximal-point kernel
+    P[1::4] = M[1::4, :, :1] @ M[1::4, :, :1].transpose(0, 2, 1)  # rank one
+    q = rng.standard_normal((B, n))
+    G = np.concatenate([np.eye(n), -np.eye(n)])[None] + 0.3 * rng.standard_normal((B, p, n))
+    h = rng.uniform(-0.5, 2.0, (B, p))
+    A, b = rng.standard_normal((B, 1, n)), rng.standard_normal((B, 1))
+
+    def solve(workers: int) -> tuple[np.ndarray, ...]:
+        out = (np.empty((B, n)), np.empty((B, p)), np.empty((B, 1)), np.zeros((B, p), bool),
+               np.empty(B, np.int8), np.empty(B, np.int8))  # fmt: skip
+        bad = _kernels.solve_into((P, q, G, h, A, b, *out), 200, 1e-9, workers)
+        return (*out, np.array(bad))
+
+    serial, threaded = solve(1), solve(2)
+    for one, other in zip(serial, threaded, strict=True):
+        np.testing.assert_array_equal(one, other)
+    status = serial[4]
+    assert not (status == _kernels.PROXIMAL).any()
+    optimal, infeasible = status == QPStatus.OPTIMAL, status == QPStatus.INFEASIBLE
+    assert optimal[::4].sum() > 20 and optimal[1::4].sum() > 20 and infeasible.sum() > 20

@@ -1,6 +1,7 @@
 """Byte-for-byte evidence for refactors: run a fixed set of commands, then compare two snapshots.
 
     python tools/snapshot.py run OUT        # run the set into OUT (outside the repository)
+    python tools/snapshot.py run OUT --no-reproduce   # the fixed set without make reproduce
     python tools/snapshot.py diff A B       # compare every file of two snapshots
 
 ``run`` calls the ``rfggd`` of the virtual environment as a user would (whole processes, the
@@ -65,7 +66,7 @@ def _run(cmd: list[str], out: Path, name: str) -> None:
     print(f"{name}: exit {res.returncode}", flush=True)
 
 
-def run(out: Path) -> int:
+def run(out: Path, reproduce: bool = True) -> int:
     out = out.resolve()
     if ROOT in out.parents or out == ROOT:
         print("OUT must be outside the repository", file=sys.stderr)
@@ -77,6 +78,8 @@ def run(out: Path) -> int:
         _run([str(RFGGD), *args], printed, name)
     for name, args in RUNS:
         _run([str(RFGGD), *args, "--out", str(out / "runs" / name), "--overwrite"], printed, name)
+    if not reproduce:
+        return 0
     _run(["make", "reproduce"], printed, "make_reproduce")
     shutil.copytree(ROOT / "results", out / "results", dirs_exist_ok=True)
     return 0
@@ -179,12 +182,16 @@ def diff(a: Path, b: Path) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("run").add_argument("out", type=Path)
+    r = sub.add_parser("run")
+    r.add_argument("out", type=Path)
+    r.add_argument("--no-reproduce", action="store_true", help="the fixed set only (minutes)")
     d = sub.add_parser("diff")
     d.add_argument("a", type=Path)
     d.add_argument("b", type=Path)
     args = parser.parse_args(argv)
-    return run(args.out) if args.command == "run" else diff(args.a, args.b)
+    if args.command == "run":
+        return run(args.out, reproduce=not args.no_reproduce)
+    return diff(args.a, args.b)
 
 
 if __name__ == "__main__":

@@ -126,54 +126,29 @@ def _data_check(P, q, G, h, A, b):
 
 
 @njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
-def solve_one(P, q, G, h, A, b, z, lam, nu, act):
-    """Solve one QP; writes z, λ, ν, act (working set) and returns (status, detail), or
-    (PROXIMAL, ·) when P is only PSD or the dual method did not converge: the problem is then
-    for :func:`_solve_proximal`, compiled only when a problem needs it."""
+def _settled_at_once(P, q, G, h, A, b, z, lam, nu, act):
+    """Zero λ, ν and the working set; settle a problem that needs no iterations (n = 1
+    without equalities: the closed form; data that cannot be solved): (status, detail), or
+    (−1, 0) for the iterative paths."""
     n = P.shape[0]
-    p = G.shape[0]
-    me = A.shape[0]
-    for i in range(p):
+    for i in range(G.shape[0]):
         lam[i] = 0.0
         act[i] = False
-    for k in range(me):
+    for k in range(A.shape[0]):
         nu[k] = 0.0
-    if n == 1 and me == 0:
+    if n == 1 and A.shape[0] == 0:
         st, det = solve_1d(P, q, G, h, z, lam)
         if st == OPTIMAL:
             return verify_1d(P, q, G, h, z, lam)
         return st, det
-    st, det = _data_check(P, q, G, h, A, b)
-    if st >= 0:
-        return st, det
-    H = np.empty((n, n))
-    L = np.zeros((n, n))
-    for i in range(n):
-        for j in range(n):
-            H[i, j] = 0.5 * (P[i, j] + P[j, i])
-    if cholesky(H, L):
-        st, det = _strictly_convex(P, q, G, h, A, b, L, z, lam, nu, act)
-        if st != NOT_CONVERGED:
-            return st, det
-        # an ill-conditioned H can defeat the dual method (iterates of 1e10 that cancel): the
-        # proximal-point path works on the well-conditioned H + ρI (its verdict "not
-        # converged" is this path's, D_NOT_CONVERGED, so it is the answer either way)
-    return PROXIMAL, D_NOT_CONVERGED
+    return _data_check(P, q, G, h, A, b)
 
 
 @njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
-def _strictly_convex(P, q, G, h, A, b, L, z, lam, nu, act):
-    """Goldfarb–Idnani on P = L Lᵀ, polish, verification."""
-    n = P.shape[0]
-    p = G.shape[0]
-    me = A.shape[0]
-    J = np.empty((n, n))
-    y = np.empty(p)
-    ynu = np.empty(me)
-    eq_used = np.zeros(me, dtype=np.bool_)
-    max_gi = 10 * (n + p + me) + 50
-    inverse_transpose_lower(L, J)
-    st, aside = dual_active_set(J, q, G, h, A, b, z, lam, nu, act, eq_used, y, ynu, max_gi)
+def _verdict(P, q, G, h, A, b, z, lam, nu, act, eq_used, st, aside):
+    """(status, detail) of the dual method's result ``st``: an optimum polished and verified,
+    an infeasibility certified (its certificate passed the Farkas check)."""
+    n, p, me = P.shape[0], G.shape[0], A.shape[0]
     if st == OPTIMAL:
         # large problems: the QR-factorised dual method is already accurate; the O((n+m)³)
         # polish runs only if its answer does not verify
@@ -188,15 +163,10 @@ def _strictly_convex(P, q, G, h, A, b, L, z, lam, nu, act):
 
 
 @njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
-def _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer):
-    """Proximal-point iterations with Goldfarb–Idnani subproblems on H + ρI (H = sym(P))."""
-    n = P.shape[0]
-    p = G.shape[0]
-    me = A.shape[0]
-    y = np.empty(p)
-    ynu = np.empty(me)
-    eq_used = np.zeros(me, dtype=np.bool_)
-    max_gi = 10 * (n + p + me) + 50
+def _proximal_start(H, q, J0):
+    """ρ = 1e-4 · max(1, max_i |H_ii|, max_i |q_i|) and J0 = L⁻ᵀ of H + ρI = L Lᵀ; returns
+    (whether H + ρI has a sound Cholesky factor, ρ)."""
+    n = H.shape[0]
     scale = 1.0
     for i in range(n):
         scale = max(scale, abs(H[i, i]))
@@ -207,52 +177,45 @@ def _proximal_point(P, q, G, h, A, b, H, z, lam, nu, act, max_outer):
         Hr[i, i] += rho
     L = np.zeros((n, n))
     if not cholesky(Hr, L):
-        return NOT_CONVERGED, D_NOT_CONVERGED
-    J0 = np.empty((n, n))
-    J = np.empty((n, n))
+        return False, rho
     inverse_transpose_lower(L, J0)
-    zk = np.zeros(n)
-    c = np.empty(n)
-    d = np.empty(n)
-    zc = np.empty(n)
-    lc = np.empty(p)
-    nc = np.empty(me)
-    for _ in range(max_outer):
-        for j in range(n):
-            c[j] = q[j] - rho * zk[j]
-        copy_matrix(J0, J)
-        st, aside = dual_active_set(J, c, G, h, A, b, z, lam, nu, act, eq_used, y, ynu, max_gi)
-        if st == INFEASIBLE:
-            return st, D_CERTIFIED
-        if st != OPTIMAL:
-            return st, D_NOT_CONVERGED
-        copy_vector(z, zc)
-        copy_vector(lam, lc)
-        copy_vector(nu, nc)
-        if polish(P, q, G, h, A, b, act, eq_used, z, lam, nu):
-            st, det = verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
-            if st == OPTIMAL:
-                return st, det
-        copy_vector(zc, z)
-        copy_vector(lc, lam)
-        copy_vector(nc, nu)
-        # a non-unique solution (singular KKT system: no polish) is accepted as soon as the
-        # iterate itself verifies: its stationarity error is ρ‖z − z_k‖
+    return True, rho
+
+
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def _proximal_verdict(P, q, G, h, A, b, z, lam, nu, act, eq_used, aside, zk, work):
+    """After an optimal subproblem at z: (status, detail) if the iteration ends here (the
+    polished point or the iterate verifies, a recession direction of descent, a step below
+    1e-13·‖z‖), else (−1, 0) with z_k ← z. ``work`` = (z, λ, ν kept across the polish, d)."""
+    n = z.shape[0]
+    zc, lc, nc, d = work
+    copy_vector(z, zc)
+    copy_vector(lam, lc)
+    copy_vector(nu, nc)
+    if polish(P, q, G, h, A, b, act, eq_used, z, lam, nu):
         st, det = verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
         if st == OPTIMAL:
             return st, det
-        dn = 0.0
-        zn = 1.0
-        for j in range(n):
-            d[j] = z[j] - zk[j]
-            dn = max(dn, abs(d[j]))
-            zn = max(zn, abs(z[j]))
-        if is_recession_descent(P, q, G, h, A, d):
-            return UNBOUNDED, D_CERTIFIED
-        if dn <= 1e-13 * zn:
-            return verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
-        copy_vector(z, zk)
-    return NOT_CONVERGED, D_NOT_CONVERGED
+    copy_vector(zc, z)
+    copy_vector(lc, lam)
+    copy_vector(nc, nu)
+    # a non-unique solution (singular KKT system: no polish) is accepted as soon as the
+    # iterate itself verifies: its stationarity error is ρ‖z − z_k‖
+    st, det = verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
+    if st == OPTIMAL:
+        return st, det
+    dn = 0.0
+    zn = 1.0
+    for j in range(n):
+        d[j] = z[j] - zk[j]
+        dn = max(dn, abs(d[j]))
+        zn = max(zn, abs(z[j]))
+    if is_recession_descent(P, q, G, h, A, d):
+        return UNBOUNDED, D_CERTIFIED
+    if dn <= 1e-13 * zn:
+        return verify_optimal(P, q, G, h, A, b, z, lam, nu, aside)
+    copy_vector(z, zk)
+    return -1, 0
 
 
 @njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
@@ -277,14 +240,42 @@ def _mark(st, z, lam, nu, act, act_tol):
 
 @njit(cache=True, nogil=True)
 def _solve_range(P, q, G, h, A, b, z, lam, nu, act, status, detail, act_tol):
-    """Serial batch; returns the number of problems not solved to ``optimal`` (those left
-    ``PROXIMAL`` among them)."""
+    """Serial batch; returns the number of problems not solved to ``optimal``.
+
+    A problem with a strictly convex P (its Cholesky factor P = L Lᵀ has a sound pivot) is
+    solved by Goldfarb–Idnani on J = L⁻ᵀ, polished and verified; one whose P is only PSD, or
+    whose dual method does not converge (an ill-conditioned H can defeat it: iterates of 1e10
+    that cancel), is left ``PROXIMAL`` for :func:`_solve_proximal` (its verdict "not
+    converged" would be this path's, D_NOT_CONVERGED, so it is the answer either way). The
+    path is written out here rather than in a function per problem: numba relinks and
+    re-optimises everything beneath each level of calls, 2.3 s per level here
+    (:mod:`rfggd_cli.qp.compiling`)."""
     bad = 0
+    n, p, me = P.shape[1], G.shape[1], A.shape[1]
     for k in range(P.shape[0]):
-        st, det = solve_one(P[k], q[k], G[k], h[k], A[k], b[k], z[k], lam[k], nu[k], act[k])
+        Pk, qk, Gk, hk, Ak, bk = P[k], q[k], G[k], h[k], A[k], b[k]
+        zk, lk, nk, ak = z[k], lam[k], nu[k], act[k]
+        st, det = _settled_at_once(Pk, qk, Gk, hk, Ak, bk, zk, lk, nk, ak)
+        if st < 0:
+            st, det = PROXIMAL, D_NOT_CONVERGED
+            H = np.empty((n, n))
+            L = np.zeros((n, n))
+            for i in range(n):
+                for j in range(n):
+                    H[i, j] = 0.5 * (Pk[i, j] + Pk[j, i])
+            if cholesky(H, L):
+                J = np.empty((n, n))
+                y, ynu = np.empty(p), np.empty(me)
+                eq_used = np.zeros(me, dtype=np.bool_)
+                inverse_transpose_lower(L, J)
+                dual, aside = dual_active_set(J, qk, Gk, hk, Ak, bk, zk, lk, nk, ak, eq_used, y,
+                                              ynu, 10 * (n + p + me) + 50)  # fmt: skip
+                st, det = _verdict(Pk, qk, Gk, hk, Ak, bk, zk, lk, nk, ak, eq_used, dual, aside)
+                if st == NOT_CONVERGED:
+                    st, det = PROXIMAL, D_NOT_CONVERGED
         status[k], detail[k] = st, det
         if st != PROXIMAL:
-            _mark(st, z[k], lam[k], nu[k], act[k], act_tol)
+            _mark(st, zk, lk, nk, ak, act_tol)
         if st != OPTIMAL:
             bad += 1
     return bad
@@ -294,17 +285,40 @@ def _solve_range(P, q, G, h, A, b, z, lam, nu, act, status, detail, act_tol):
 def _solve_proximal(P, q, G, h, A, b, z, lam, nu, act, status, detail, index, max_outer,
                     act_tol):  # fmt: skip
     """The problems ``index`` of a batch (left ``PROXIMAL`` by :func:`_solve_range`) by the
-    proximal-point path on H = sym(P)."""
-    n = P.shape[1]
+    proximal-point method on H = sym(P): z_{j+1} = argmin ½zᵀPz + qᵀz + (ρ/2)‖z − z_j‖² on
+    the constraints, each subproblem (on H + ρI) by Goldfarb–Idnani, at most ``max_outer``
+    steps. Written out in one function for the reason :func:`_solve_range` gives."""
+    n, p, me = P.shape[1], G.shape[1], A.shape[1]
     H = np.empty((n, n))
     for k in index:
+        Pk, qk, Gk, hk, Ak, bk = P[k], q[k], G[k], h[k], A[k], b[k]
+        zk, lk, nk, ak = z[k], lam[k], nu[k], act[k]
         for i in range(n):
             for j in range(n):
-                H[i, j] = 0.5 * (P[k, i, j] + P[k, j, i])
-        st, det = _proximal_point(P[k], q[k], G[k], h[k], A[k], b[k], H, z[k], lam[k], nu[k],
-                                  act[k], max_outer)  # fmt: skip
+                H[i, j] = 0.5 * (Pk[i, j] + Pk[j, i])
+        y, ynu = np.empty(p), np.empty(me)
+        eq_used = np.zeros(me, dtype=np.bool_)
+        J0, J = np.empty((n, n)), np.empty((n, n))
+        st, det = NOT_CONVERGED, D_NOT_CONVERGED
+        ok, rho = _proximal_start(H, qk, J0)
+        z_prox, c = np.zeros(n), np.empty(n)
+        work = (np.empty(n), np.empty(p), np.empty(me), np.empty(n))
+        for _ in range(max_outer if ok else 0):
+            for j in range(n):
+                c[j] = qk[j] - rho * z_prox[j]
+            copy_matrix(J0, J)
+            dual, aside = dual_active_set(J, c, Gk, hk, Ak, bk, zk, lk, nk, ak, eq_used, y, ynu,
+                                          10 * (n + p + me) + 50)  # fmt: skip
+            if dual != OPTIMAL:
+                st, det = dual, D_CERTIFIED if dual == INFEASIBLE else D_NOT_CONVERGED
+                break
+            verdict, vdet = _proximal_verdict(Pk, qk, Gk, hk, Ak, bk, zk, lk, nk, ak, eq_used,
+                                              aside, z_prox, work)  # fmt: skip
+            if verdict >= 0:
+                st, det = verdict, vdet
+                break
         status[k], detail[k] = st, det
-        _mark(st, z[k], lam[k], nu[k], act[k], act_tol)
+        _mark(st, zk, lk, nk, ak, act_tol)
 
 
 def solve_into(arrays: tuple, max_outer: int, act_tol: float, workers: int = 1) -> int:

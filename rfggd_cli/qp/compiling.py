@@ -6,28 +6,31 @@ user's cache directory (numba's own fallback, ``$XDG_CACHE_HOME/numba`` or ``~/.
 tests/qp/test_compiling.py), or in ``NUMBA_CACHE_DIR``. A run that finds them cached starts at
 once; the first one after an install compiles them, which would otherwise be silence.
 
-What the compilation costs, CPU seconds of the compiling thread with an empty cache
-(``python -m bench.compile_costs``; 2 cores, another job beside it, numba 0.68). Inclusive: with
-what a kernel calls; numba relinks and re-optimises the callees' code at every level, so a
-kernel's exclusive time grows with what lies beneath it.
+What the compilation costs, in seconds of the one compiling thread with an empty cache, on a
+quiet 2-core machine (``python -m bench.compile_costs`` prints the whole table; numba 0.68).
+Inclusive: with what a kernel calls. numba relinks and re-optimises the callees' code at every
+level of calls, so the kernels are shallow: the path of one problem is written out in the
+batch kernels rather than in a function per problem (an A/B of the two layouts, interleaved,
+three times: the batch part 15.6–16.8 s against 17.8–20.5 s, the rest 16.0–17.9 s against
+19.1–23.5 s).
 
-==========================================  =============  ============
-kernel (one signature each)                 before: incl.  now: incl.
-==========================================  =============  ============
-``_solve_range`` (strictly convex batch)    39.2           19.0
-``_solve_parallel`` (``prange`` copy)       15.4           (gone: threads)
-``_solve_proximal`` (PSD P, on demand)      in the above   7.0
-``_proximal_point`` (its ``J[:, :] = J0``   9.1 (4.7)      3.9 (loops)
-broadcast alone)
-``vjp_batch_into`` (backward)               2.2            2.1
-the whole QP warm-up                        57.8           28.8
-==========================================  =============  ============
+==============================================  ==============  ======
+kernel (one signature each)                     before (incl.)  now
+==============================================  ==============  ======
+``_solve_range`` (the strictly convex batch)    36.3            14.6
+``_solve_parallel`` (its ``prange`` copy)       14.4            gone
+proximal point (PSD P; now ``_solve_proximal``, 8.6 (4.7 of it  16.0
+compiled on demand, with its own copy of the    one ``J[:, :] =
+dual method)                                    J0``)
+``vjp_batch_into`` (backward)                   2.4             2.0
+==============================================  ==============  ======
 
-Before, ``_directions``, ``_add``, ``_certificate`` and ``verify_optimal`` compiled twice (a
-literal ``0`` argument is a signature of its own), and every helper carried a Python wrapper
-that only compiled code calls. ``rfggd run configs/acc.yaml`` with an empty cache: 67.2 s
-before, 36.0 s now, against 16.3–18.1 s warm. ``python -m rfggd_cli.warmup`` (``make setup``)
-compiles every kernel ahead, its two parts in two processes.
+Before, four helpers compiled twice (a literal ``0`` argument is a signature of its own), and
+every helper carried a Python wrapper that only compiled code calls. The whole warm-up
+(``python -m rfggd_cli.warmup``, ``make setup``: its two parts in two processes) took 56.0 s
+and takes 17.0–22.2 s; ``rfggd run configs/acc.yaml`` with an empty cache took 3.8× its warm
+time (67.2 s against 16.9–18.1 s) and takes 2.0× (27.2 s against 13.4 s; 32.2 s against
+16.2 s).
 """
 
 from __future__ import annotations

@@ -7,9 +7,11 @@ processes at once:
 
 * ``"batch"``: :func:`~rfggd_cli.qp._kernels._solve_range` (every strictly convex problem,
   serial and threaded batches, n = 1 and n > 1, with and without equalities, the infeasible
-  path with its certificate, the single-problem entry :mod:`rfggd_cli.qp.single`);
-* ``"rest"``: the proximal-point kernel for PSD P (LPs), the backward kernel, and the checks
-  that verify Clarabel's answers (called from Python on single problems).
+  path with its certificate, the single-problem entry :mod:`rfggd_cli.qp.single`) and the
+  backward kernel;
+* ``"rest"``: the proximal-point kernel for PSD P (LPs) and the checks that verify Clarabel's
+  answers (called from Python on single problems); :mod:`rfggd_cli.warmup` adds the
+  scenarios' compiled rows.
 """
 
 from __future__ import annotations
@@ -45,7 +47,9 @@ def warm_up(part: str | None = None) -> float:
         for n, p, m in SHAPES:
             for B in (1, 300):
                 arrays = _problems(n, p, m, B, 1.0)
-                _kernels.solve_batch(*arrays)
+                z, lam, nu, act, *_ = _kernels.solve_batch(*arrays)
+                P, q, G, _, A, _ = arrays
+                _vjp.vjp_batch(P, G, A, *(np.nan_to_num(v) for v in (z, lam, nu)), act, q)
                 if m == 0:  # the single-problem entry (qp/single.py)
                     single.solve_single(*(a[0] for a in arrays[:4]))
     if part in (None, "rest"):
@@ -55,8 +59,6 @@ def warm_up(part: str | None = None) -> float:
             act, codes = np.zeros((2, p), dtype=np.bool_), np.zeros((2, 2), dtype=np.int8)
             _kernels._solve_proximal(P, q, G, h, A, b, z, lam, nu, act, *codes,
                                      np.arange(2), 200, 1e-9)  # fmt: skip
-            z, lam, nu = np.zeros((2, n)), np.zeros((2, p)), np.zeros((2, m))
-            _vjp.vjp_batch(P, G, A, z, lam, nu, act, q)
         _clarabel_checks()
     return time.perf_counter() - start
 

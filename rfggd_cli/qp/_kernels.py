@@ -330,13 +330,18 @@ def solve_into(arrays: tuple, max_outer: int, act_tol: float, workers: int = 1) 
         bad = int(np.count_nonzero(arrays[10]))
     else:
         bad = _solve_range(*arrays, act_tol)
-    if bad:
-        index = np.flatnonzero(arrays[10] == PROXIMAL)
-        if index.size:
-            note_compiling(_solve_proximal)
-            _solve_proximal(*arrays, index, max_outer, act_tol)
-            bad = int(np.count_nonzero(arrays[10]))
-    return bad
+    return proximal_pass(arrays, max_outer, act_tol) if bad else 0
+
+
+def proximal_pass(arrays: tuple, max_outer: int, act_tol: float) -> int:
+    """After :func:`_solve_range` left some problems of ``arrays`` not ``optimal``: those left
+    ``PROXIMAL`` by :func:`_solve_proximal`; returns the number still not ``optimal``."""
+    status = arrays[10]
+    index = np.flatnonzero(status == PROXIMAL)
+    if index.size:
+        note_compiling(_solve_proximal)
+        _solve_proximal(*arrays, index, max_outer, act_tol)
+    return int(np.count_nonzero(status))
 
 
 def solve_batch(

@@ -6,7 +6,7 @@ r"""One QP at a time, without the batch's overhead: :class:`SingleQP`.
 outputs and dispatches on its size: ~15 µs for one small problem. A controller that solves one
 QP of a fixed shape per step needs none of that: :class:`SingleQP` holds P and preallocated
 z, λ, ν, the working set and the empty equality block as a batch of one, and calls the same
-compiled kernel (:func:`rfggd_cli.qp._kernels.solve_into`) on them, so its answers are
+compiled kernel (:func:`rfggd_cli.qp._kernels._solve_range`) on them, so its answers are
 solve_arrays' answers bit for bit (tests/qp/test_single.py). What the kernel does not settle
 (not converged, uncertified infeasibility, a KKT residual above tolerance) goes to Clarabel
 exactly as in solve_arrays (:func:`rfggd_cli.qp.batch.solve_batch`), and so does a problem of
@@ -44,6 +44,7 @@ class SingleQP:
         self._codes = np.zeros((2, 1), dtype=np.int8)  # status, detail
         self._fixed = (self.P[None], self.A[None], self.b[None])
         self._out = (self.z[None], self.lam[None], self.nu[None], self.active[None], *self._codes)
+        _kernels.note_compiling(_kernels._solve_range)  # one line if it is not cached yet
 
     def solve(
         self, q: np.ndarray, G: np.ndarray, h: np.ndarray
@@ -56,8 +57,9 @@ class SingleQP:
         if self._sparse:
             return self._batch(q, G, h)
         P, A, b = self._fixed
-        _kernels.solve_into((P, q[None], G[None], h[None], A, b, *self._out), MAX_OUTER,
-                            ACT_TOL["fast"])  # fmt: skip
+        arrays = (P, q[None], G[None], h[None], A, b, *self._out)
+        if _kernels._solve_range(*arrays, ACT_TOL["fast"]):  # solve_into without its checks
+            _kernels.proximal_pass(arrays, MAX_OUTER, ACT_TOL["fast"])
         st, det = int(self._codes[0, 0]), int(self._codes[1, 0])
         self.status, self.detail = st, det
         if st != QPStatus.OPTIMAL and det in _FALLBACK:

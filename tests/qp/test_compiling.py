@@ -43,6 +43,19 @@ def test_the_note_is_said_once_and_only_for_a_kernel_without_cached_code(monkeyp
     assert compiling.NOTE.startswith("note: compiling the QP kernels once (about ")
 
 
+def test_a_kernel_found_cached_is_not_looked_at_again(monkeypatch):
+    """SingleQP calls the kernel once a control step: reading numba's cache index each time
+    cost 6 µs, three times the solve."""
+    monkeypatch.setattr(compiling, "_said", False)
+    reads = []
+    cached = kernel({"sig": "entry"})
+    load = cached._cache._cache_file._load_index
+    cached._cache._cache_file._load_index = lambda: reads.append(1) or load()
+    for _ in range(3):
+        compiling.note_compiling(cached)
+    assert reads == [1]
+
+
 def test_the_real_kernels_are_cached_once_compiled():
     from rfggd_cli.qp import _kernels
 

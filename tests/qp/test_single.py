@@ -61,12 +61,12 @@ def test_what_the_kernel_does_not_settle_goes_the_batch_way(monkeypatch):
     ref = solve_arrays(P, q[None], G[None], h[None])
     calls = []
 
-    def not_settled(arrays, *args):
+    def not_settled(*arrays):
         calls.append(1)
         arrays[10][:], arrays[11][:] = QPStatus.FAILED, _kernels.D_NOT_CONVERGED  # status, detail
         return 1
 
-    monkeypatch.setattr(single._kernels, "solve_into", not_settled)
+    monkeypatch.setattr(single._kernels, "_solve_range", not_settled)
     z, lam, status, _ = solve_single(P, q, G, h)
     assert calls and status == ref.codes[0] == QPStatus.OPTIMAL
     np.testing.assert_array_equal(z, ref.z[0])

@@ -69,7 +69,6 @@ from rfggd_cli.qp._polish import polish, verify_optimal
 from rfggd_cli.qp.compiling import note_compiling
 
 POLISH_ALWAYS_MAX = 200  # n + p + m up to which the strictly convex path always polishes
-CHUNKS = 16  # slices of a large batch, shared out among the threads
 _CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 PROXIMAL = -2  # status of a problem left for the proximal-point kernel (never returned)
 
@@ -370,16 +369,18 @@ def solve_batch(
 
 
 def _solve_threads(workers: int, arrays: tuple, act_tol: float) -> None:
-    """:func:`_solve_range` on ``CHUNKS`` slices of the batch (axis 0) in ``workers`` threads:
-    the kernel releases the GIL, and each problem is solved by the same machine code as in a
-    serial batch, so the answers are the serial ones bit for bit."""
+    """:func:`_solve_range` on ``workers`` slices of the batch (axis 0) at once, the first in
+    the calling thread, the others on the pool's threads: the kernel releases the GIL, and each
+    problem is solved by the same machine code as in a serial batch, so the answers are the
+    serial ones bit for bit."""
     B = arrays[0].shape[0]
-    size = (B + CHUNKS - 1) // CHUNKS
-    pool = _pool(workers)
+    size = (B + workers - 1) // workers
+    pool = _pool(workers - 1)
     futures = [
         pool.submit(_solve_range, *(a[lo : lo + size] for a in arrays), act_tol)
-        for lo in range(0, B, size)
+        for lo in range(size, B, size)
     ]
+    _solve_range(*(a[:size] for a in arrays), act_tol)
     for f in futures:
         f.result()
 

@@ -63,7 +63,13 @@ from rfggd_cli.qp._codes import (
     OPTIMAL,
     UNBOUNDED,
 )
-from rfggd_cli.qp._linalg import cholesky, copy_matrix, copy_vector, inverse_transpose_lower
+from rfggd_cli.qp._linalg import (
+    cholesky,
+    copy_matrix,
+    copy_vector,
+    inverse_transpose_lower,
+    symmetric_part,
+)
 from rfggd_cli.qp._one_variable import solve_1d, verify_1d
 from rfggd_cli.qp._polish import polish, verify_optimal
 from rfggd_cli.qp.compiling import note_compiling
@@ -259,9 +265,7 @@ def _solve_range(P, q, G, h, A, b, z, lam, nu, act, status, detail, act_tol):
             st, det = PROXIMAL, D_NOT_CONVERGED
             H = np.empty((n, n))
             L = np.zeros((n, n))
-            for i in range(n):
-                for j in range(n):
-                    H[i, j] = 0.5 * (Pk[i, j] + Pk[j, i])
+            symmetric_part(Pk, H)
             if cholesky(H, L):
                 J = np.empty((n, n))
                 y, ynu = np.empty(p), np.empty(me)
@@ -292,9 +296,7 @@ def _solve_proximal(P, q, G, h, A, b, z, lam, nu, act, status, detail, index, ma
     for k in index:
         Pk, qk, Gk, hk, Ak, bk = P[k], q[k], G[k], h[k], A[k], b[k]
         zk, lk, nk, ak = z[k], lam[k], nu[k], act[k]
-        for i in range(n):
-            for j in range(n):
-                H[i, j] = 0.5 * (Pk[i, j] + Pk[j, i])
+        symmetric_part(Pk, H)
         y, ynu = np.empty(p), np.empty(me)
         eq_used = np.zeros(me, dtype=np.bool_)
         J0, J = np.empty((n, n)), np.empty((n, n))

@@ -8,6 +8,7 @@ r"""Small dense linear algebra for the compiled QP kernels (numba, float64, one 
 * ``lu_solve(K, b, x)``: K x = b by Gaussian elimination with partial pivoting; refuses a pivot
   below ``1e-13 · max|K_ij|`` (numerically singular K); ``lu_solve_inplace`` overwrites K, b.
 * ``givens(a, b)``: (c, s, r) with [c s; −s c][a; b] = [r; 0].
+* ``symmetric_part(P, H)``: H = ½(P + Pᵀ), the matrix both QP paths factorise.
 * ``copy_vector(src, dst)``, ``copy_matrix(src, dst)``: dst = src element by element, for arrays
   of one shape. numba's slice assignment ``dst[:] = src`` broadcasts and builds its shape-error
   message from strings: 4.7 s of compilation for one ``J[:, :] = J0`` (measured, numba 0.68).
@@ -125,3 +126,12 @@ def copy_matrix(src, dst):
     for i in range(src.shape[0]):
         for j in range(src.shape[1]):
             dst[i, j] = src[i, j]
+
+
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def symmetric_part(P, H):
+    """H[i, j] = ½(P[i, j] + P[j, i])."""
+    n = P.shape[0]
+    for i in range(n):
+        for j in range(n):
+            H[i, j] = 0.5 * (P[i, j] + P[j, i])

@@ -15,7 +15,7 @@ Rows of the ``step`` benchmark (issue 23; goal: the safety-filter step, rows + Q
 * numba's compilation of the generated rows: a fresh process's first call with a cold cache
   directory, then with the same (warm) directory.
 
-``online_step``: :class:`rfggd_cli.controller.OnlineAdapter` on the ACC, horizon H = 20
+``online_step``: :class:`rfggd_cli.online_adapter.OnlineAdapter` on the ACC, horizon H = 20
 (goal ≤ 20 ms, real time at Δt = 0.02 s), median step of a closed loop.
 """
 
@@ -172,7 +172,7 @@ def _compile_seconds() -> tuple[float, float, float]:
 
 def bench_online_step(rows, steps: int = 60, horizon: int = 20) -> None:
     from rfggd_cli import Controller
-    from rfggd_cli.controller import OnlineAdapter
+    from rfggd_cli.online_adapter import OnlineAdapter
 
     ctrl = Controller.from_config(ACC)
     adapter = OnlineAdapter(ctrl, horizon=horizon)

@@ -40,12 +40,12 @@ if TYPE_CHECKING:
     from rfggd_cli.control.scenario import Scenario as Scenario
     from rfggd_cli.control.scenario import rate_bounds as rate_bounds
     from rfggd_cli.controller import Controller as Controller
-    from rfggd_cli.controller import OnlineAdapter as OnlineAdapter
     from rfggd_cli.controller import StepInfo as StepInfo
     from rfggd_cli.errors import ConfigError as ConfigError
     from rfggd_cli.errors import RfggdError as RfggdError
     from rfggd_cli.experiment import run_experiment as run_experiment
     from rfggd_cli.online import run_online as run_online
+    from rfggd_cli.online_adapter import OnlineAdapter as OnlineAdapter
     from rfggd_cli.plots import redraw as redraw
     from rfggd_cli.qp import QPStatus as QPStatus
     from rfggd_cli.qp import solve_arrays as solve_arrays
@@ -77,7 +77,7 @@ _NAMES = {
     "RFGGD": "rfggd_cli.adapt.rfggd",
     "AdaptSettings": "rfggd_cli.adapt.settings",
     "Controller": "rfggd_cli.controller",
-    "OnlineAdapter": "rfggd_cli.controller",
+    "OnlineAdapter": "rfggd_cli.online_adapter",
     "StepInfo": "rfggd_cli.controller",
     "solve_qp": "rfggd_cli.qp",
     "solve_arrays": "rfggd_cli.qp",

@@ -12,7 +12,8 @@ At control step k (state x_k, parameters θ_k):
    after an accepted step, up to ``max_updates_per_step`` steps are taken at the same control
    step ("for Case 2, we can perform multiple GD updates until T+1 becomes feasible", §V). If
    the look-ahead is still infeasible after them and ``starts: N`` is set, the N Sobol points
-   of the parameter box (drawn once, :mod:`rfggd_cli.adapt.starts`) are rolled out over the
+   of the parameter box (drawn once, at the first such step, :mod:`rfggd_cli.adapt.starts`)
+   are rolled out over the
    look-ahead from the current state in one batched rollout, and the best of them replaces θ
    if it is better (global, then local: the next control step refines it).
    ``paper``/``unconstrained``: one unverified baseline update;
@@ -100,10 +101,6 @@ class OnlineLoop:
     ) -> None:  # fmt: skip
         self.scenario, self.horizon, self.settings = scenario, horizon, settings
         self.opt = RFGGD(scenario, horizon, settings) if horizon > 0 else None
-        if self.opt is not None and settings.starts > 0:
-            n_theta = scenario.theta0.size
-            self.opt.start_points = sobol_starts(scenario.bounds, [True] * n_theta,
-                                                 settings.starts, settings.seed)  # fmt: skip
         self.theta0 = np.array(scenario.theta0 if theta0 is None else theta0, dtype=float)
         self.reset()
 
@@ -126,8 +123,9 @@ class OnlineLoop:
             ahead = None
         if self.opt is not None:
             self.theta, self.radius, acc, rej, seen, used = adapt_once(
-                self.opt, self.theta, x, k, self.radius, ahead
-            )
+                self.opt, self.theta, x, k, self.radius, ahead,
+                reward_step=k % self.settings.replan_every == 0,
+            )  # fmt: skip
             self.accepted, self.rejected = self.accepted + acc, self.rejected + rej
             self.reused += ahead is not None
             self.lookahead.append(seen)
@@ -182,21 +180,23 @@ def run_online(
 
 def adapt_once(
     opt: RFGGD, theta: np.ndarray, x: np.ndarray, k: int, radius: float,
-    ahead: Rollout | None = None,
+    ahead: Rollout | None = None, *, reward_step: bool = True,
 ) -> Adapted:  # fmt: skip
     """The adaptation of control step k (module docstring); returns (θ, radius, accepted
     updates, rejected candidates, (the look-ahead's feasible steps, its limiting rows), the
     assessment of the returned θ's look-ahead from x_k, or None when it was not rolled out).
 
     ``ahead``: θ's look-ahead from x_k when the last step already holds it (shifted by
-    :func:`~rfggd_cli.closed_loop.shift_lookahead`), so it is not rolled out again."""
+    :func:`~rfggd_cli.closed_loop.shift_lookahead`), so it is not rolled out again;
+    ``reward_step``: whether a feasible look-ahead is ascended for reward (Case 1) at this step
+    (``replan_every``); an infeasible one (Case 2) is adapted whatever it says."""
     s = opt.settings
     if ahead is not None and np.array_equal(ahead.theta[0], theta):
         cur = assess_rollout(opt.scenario, ahead, opt.steps)[0]
     else:
         cur = opt.problem.evaluate(theta, x0=x, k0=k)[0]
     seen = (cur.T, cur.limiting)
-    if cur.case == 1 and opt.scenario.reward is None:
+    if cur.case == 1 and (opt.scenario.reward is None or not reward_step):
         return theta, radius, 0, 0, seen, cur
     cur = opt.differentiate(cur)
     if s.variant != "verified":
@@ -217,7 +217,7 @@ def adapt_once(
             cur = bt.accepted.assessment
             break  # the look-ahead is feasible: no more Case-2 updates at this step
         cur = opt.differentiate(bt.accepted.assessment)
-    if cur.case == 2 and opt.start_points is not None:
+    if cur.case == 2 and s.starts > 0:
         found = _global_look(opt, cur, x, k)
         if found is not None:
             theta, cur = found.theta.copy(), found
@@ -233,7 +233,12 @@ def adapt_once(
 
 
 def _global_look(opt: RFGGD, cur: Assessment, x: np.ndarray, k: int) -> Assessment | None:
-    """The best start point over the current look-ahead, if it beats ``cur`` (module doc)."""
+    """The best start point over the current look-ahead, if it beats ``cur`` (module doc).
+    The points are drawn at the first global look (scipy's Sobol sampler takes a second to
+    import: a run whose look-ahead never stalls does not pay it)."""
+    if opt.start_points is None:
+        n_theta, s = opt.scenario.theta0.size, opt.settings
+        opt.start_points = sobol_starts(opt.scenario.bounds, [True] * n_theta, s.starts, s.seed)
     cands = opt.problem.evaluate(opt.start_points, x0=x, k0=k)
     best = min(cands, key=lambda a: rank_key(a.T, a.infeasibility, a.reward))
     return best if better(best, cur, opt.steps) else None

@@ -56,6 +56,7 @@ PYTHON_MD_PRINTS = [  # per python block of docs/python.md, what it prints (in p
      "(2, 1) ['optimal', 'optimal']"],
     ["[20.0, 100.0] 1500.0 -> [1500.] ()", "[18.0, 33.0] 1500.0 -> [-3431.4] ('cbf_headway',)"],
     ["300 ('k', 'alpha1', 'alpha2', 'alpha3') [0.709 4.257 0.239 0.   ]"],
+    ["1000 150"],
     ["91 -> 142", "(151, 1, 1) [142]"],
     ["car.c: must be < 1"],
     ["of 400 cells"],

@@ -159,9 +159,11 @@ def test_online_trust_radius_never_drops_below_its_minimum(monkeypatch) -> None:
         calls[-1]["steps"].append((radius, out))
         return out
 
-    def adapt_once(opt: Any, theta: Any, x: Any, k: int, radius: float, ahead: Any) -> Any:
+    def adapt_once(
+        opt: Any, theta: Any, x: Any, k: int, radius: float, ahead: Any, **kw: Any
+    ) -> Any:
         calls.append({"in": radius, "steps": []})
-        result = original_once(opt, theta, x, k, radius, ahead)
+        result = original_once(opt, theta, x, k, radius, ahead, **kw)
         calls[-1]["out"] = result[1]
         return result
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,14 @@ runner = CliRunner()
 
 
 # the closed-loop functions of rfggd_cli.samples, given what a config says
+def acc_yaml(adaptation: str) -> str:
+    """configs/acc.yaml with its ``adaptation:`` block replaced by the line ``adaptation``."""
+    text, n = re.subn(r"^adaptation:\n(?:  .*\n)+", adaptation + "\n",
+                      (CONFIGS / "acc.yaml").read_text(), flags=re.M)  # fmt: skip
+    assert n == 1
+    return text
+
+
 def draw(config, scenario, indices, *, seed):
     model = config.uncertainty.sample_model()
     return samples_module.draw(model, scenario, indices, steps=config.steps, seed=seed)
@@ -403,11 +412,8 @@ def test_when_an_evaluation_is_large_enough_for_a_local_cluster(monkeypatch):
 
 
 def test_run_prints_the_robustness_of_every_theta(tmp_path):
-    text = (CONFIGS / "acc.yaml").read_text().replace("steps: 1000", "steps: 400")
+    text = acc_yaml("adaptation: {method: none}").replace("steps: 1000", "steps: 400")
     text = text.replace("params: {alpha: 1.0, k: 5.0}", "params: {alpha: 5.0, k: 5.0}")
-    text = text.replace(
-        "adaptation: {method: rfggd, iterations: 20, starts: 16}", "adaptation: {method: none}"
-    )
     text += "uncertainty: {mismatch: {M: [1500, 1800]}, samples: 10}\n"
     path = tmp_path / "acc.yaml"
     path.write_text(text)
@@ -454,10 +460,7 @@ def test_bad_uncertainty_blocks_exit_2_naming_the_key(tmp_path, block, key):
 
 def test_robust_adaptation_without_an_uncertainty_block_exits_2(tmp_path):
     path = tmp_path / "bad.yaml"
-    path.write_text((CONFIGS / "acc.yaml").read_text().replace(
-        "adaptation: {method: rfggd, iterations: 20, starts: 16}",
-        "adaptation: {method: rfggd, robust: {samples: 4}}",
-    ))  # fmt: skip
+    path.write_text(acc_yaml("adaptation: {method: rfggd, robust: {samples: 4}}"))
     out = runner.invoke(app, ["validate", str(path)])
     assert out.exit_code == 2
     assert "adaptation.robust: needs an uncertainty block" in out.output
@@ -592,12 +595,9 @@ def test_robust_rfggd_on_the_acc_is_never_worse_than_its_start(tmp_path):
 
 
 def test_run_with_an_uncertainty_block_writes_robustness_artifacts(tmp_path):
-    text = (CONFIGS / "acc.yaml").read_text().replace("steps: 1000", "steps: 400")
-    text = text.replace(
-        "adaptation: {method: rfggd, iterations: 20, starts: 16}",
-        "adaptation: {method: rfggd, iterations: 5, robust: {samples: 4, verify: 8, "
-        "iterations: 2}}",
-    )
+    text = acc_yaml(
+        "adaptation: {method: rfggd, iterations: 5, robust: {samples: 4, verify: 8, iterations: 2}}"
+    ).replace("steps: 1000", "steps: 400")
     text = text.replace("params: {alpha: 1.0, k: 5.0}", "params: {alpha: 5.0, k: 5.0}")
     text += "uncertainty: {mismatch: {M: [1500, 1800]}, disturbance: {v: 0.05}, samples: 30}\n"
     path = tmp_path / "acc.yaml"

@@ -27,8 +27,10 @@ class AdaptSettings:
     iterations: offline iterations; trust_radius, _min, _max: the box ‖d‖∞ ≤ Δ and its limits;
     grow, shrink: Δ after an accepted, a rejected step; learning_rate, paper_box: β and the LP
     box of the paper's update; starts, refine: Sobol starts and how many are refined;
-    max_updates_per_step: online Case-2 updates per control step; seed: of the starts and the
-    seeded methods; backend: the QP backend of every rollout (``controller.backend``).
+    max_updates_per_step: online Case-2 updates per control step; replan_every: online, the
+    Case-1 (reward) update at every N-th control step only (an infeasible look-ahead is adapted
+    at once, at every step); seed: of the starts and the seeded methods; backend: the QP backend
+    of every rollout (``controller.backend``).
     """
 
     variant: str = "verified"
@@ -43,6 +45,7 @@ class AdaptSettings:
     starts: int = 0
     refine: int = 3
     max_updates_per_step: int = 1
+    replan_every: int = 1
     seed: int = 0
     backend: str = "fast"
 

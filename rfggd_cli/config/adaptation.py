@@ -50,7 +50,10 @@ class AdaptationConfig(ConfigModel):
     vectors (scrambled Sobol, log-scaled for rates) and refines the best ``refine`` of them.
     ``mode: online`` adapts before every control step on a look-ahead of ``horizon`` steps
     (H = 0: constant θ), with up to ``max_updates_per_step`` Case-2 updates while the look-ahead
-    is infeasible; ``horizon`` is ignored offline, ``iterations`` online. Without ``mode`` the
+    is infeasible, and the reward (Case-1) update only at every ``replan_every``-th step (a long
+    look-ahead paid for rarely; θ's look-ahead is shifted one step at a time in between and any
+    infeasibility it shows is adapted at once); ``horizon`` is ignored offline, ``iterations``
+    online. Without ``mode`` the
     scenario's default applies (``rfggd scenarios`` lists it; ``rfggd validate`` shows it).
     ``method`` names a registered method (``rfggd`` and its variants ``rfggd_paper``,
     ``rfggd_unconstrained``; the black-box baselines ``grid``, ``random``, ``cmaes``,
@@ -68,6 +71,7 @@ class AdaptationConfig(ConfigModel):
     starts: NonNegInt = DEFAULT.starts
     refine: PositiveInt = DEFAULT.refine
     max_updates_per_step: PositiveInt = DEFAULT.max_updates_per_step
+    replan_every: PositiveInt = DEFAULT.replan_every
     budget: PositiveInt | None = None
     robust: RobustConfig | None = None
     trust_radius: PositiveFloat = DEFAULT.trust_radius

@@ -31,7 +31,13 @@ system:
 controller:
   params: {alpha: 1.0, k: 5.0}     # 1/s
   input_bounds: {u: ["-0.3*M*g", "0.3*M*g"]}
-adaptation: {method: rfggd, iterations: 20, starts: 16}   # 16 Sobol starts, the best 3 refined
+adaptation:
+  method: rfggd
+  iterations: 20
+  starts: 16              # 16 Sobol starts, the best 3 refined
+  horizon: 150            # online (--set adaptation.mode=online): a 3 s look-ahead,
+  replan_every: 50        # the reward update every 50 steps (an infeasible look-ahead at once,
+  max_updates_per_step: 10   # with up to 10 updates a step)
 sweep:
   axes:
     alpha: {start: 0.1, stop: 10.0, num: 40, scale: log}

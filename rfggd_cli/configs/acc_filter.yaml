@@ -35,4 +35,9 @@ controller:
   input_bounds: {u: ["-0.3*M*g", "0.3*M*g"]}
 signals:
   u_nom: "-k_p*(v - v_set)"           # the driver: drive at v_set whatever is ahead
-adaptation: {method: rfggd, iterations: 10}
+adaptation:
+  method: rfggd
+  iterations: 10
+  horizon: 100            # online (--set adaptation.mode=online): a 2 s look-ahead,
+  replan_every: 50        # the reward update every 50 steps (an infeasible look-ahead at once,
+  max_updates_per_step: 10   # with up to 10 updates a step)

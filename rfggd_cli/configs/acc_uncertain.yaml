@@ -35,6 +35,9 @@ adaptation:
   method: rfggd
   iterations: 20
   starts: 16              # Sobol starts, the best refined (nominal and robust)
+  horizon: 150            # online (--set adaptation.mode=online): a 3 s look-ahead,
+  replan_every: 50        # the reward update every 50 steps (an infeasible look-ahead at once,
+  max_updates_per_step: 10   # with up to 10 updates a step)
   robust: {samples: 16, objective: worst, iterations: 10}
 uncertainty:
   mismatch: {M: [1500, 1800], f1: [4, 6], f2: [0.2, 0.3]}   # kg, N s/m, N s^2/m^2

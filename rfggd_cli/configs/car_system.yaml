@@ -18,7 +18,12 @@ system:
   cost: "-u"             # an LP: drive as fast as the barriers allow
 controller:
   params: {a: 3.0, b: 1.0}   # class-K rates, 1/s
-adaptation: {method: rfggd, iterations: 20}
+adaptation:
+  method: rfggd
+  iterations: 20
+  horizon: 50             # online (--set adaptation.mode=online): a 0.5 s look-ahead,
+  replan_every: 10        # re-planned every 10 steps (an infeasible look-ahead at once,
+  max_updates_per_step: 10   # with up to 10 updates a step)
 sweep:
   axes:
     a: {start: 0.1, stop: 5.0, num: 50}

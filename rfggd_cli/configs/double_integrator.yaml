@@ -23,7 +23,12 @@ system:
 controller:
   params: {p1: 1.0, p2: 1.0, k: 1.0}   # 1/s
   input_bounds: {ax: [-1.0, 1.0], ay: [-1.0, 1.0]}
-adaptation: {method: rfggd, iterations: 20}
+adaptation:
+  method: rfggd
+  iterations: 20
+  horizon: 100            # online (--set adaptation.mode=online): a 2 s look-ahead,
+  replan_every: 50        # the reward update every 50 steps (an infeasible look-ahead at once,
+  max_updates_per_step: 10   # with up to 10 updates a step)
 sweep:
   axes:
     p1: {start: 0.1, stop: 10.0, num: 40, scale: log}

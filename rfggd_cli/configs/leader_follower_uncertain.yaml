@@ -24,6 +24,9 @@ adaptation:
   mode: offline           # one theta for the whole run (what a Monte Carlo evaluation tests)
   starts: 64              # Sobol starts refined by RFGGD
   robust: {samples: 16, objective: worst, iterations: 10, verify: 128, starts: 512}
+  horizon: 150            # online (--set adaptation.mode=online): a 1.5 s look-ahead,
+  replan_every: 50        # the reward update every 50 steps (an infeasible look-ahead at once,
+  max_updates_per_step: 10   # with up to 10 updates a step)
   trust_radius: 0.05      # initial step box, 1/s
   trust_radius_max: 1.0
   trust_radius_min: 0.001

@@ -171,6 +171,11 @@ class CBFCLFQP:
             out = self.compiled(self, t, x, theta)
             if out is not None:
                 return out
+        return self.generic_step_data(t, x, theta)
+
+    def generic_step_data(self, t: Any, x: Any, theta: Any) -> tuple[Any, Any, Any, Any]:
+        """:meth:`step_data` by the generic code (NumPy, complex or torch arrays alike), never
+        the ``compiled`` hook: the reference the compiled rows are checked against."""
         xp = namespace(x)
         f = self.dynamics.f(t, x)
         g = self.dynamics.g(t, x)

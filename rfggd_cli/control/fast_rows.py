@@ -24,9 +24,10 @@ the double integrator) and to ~1e-15 relative where NumPy's vectorised transcend
 functions (sin, exp, …) round differently from libm's.
 
 Signals (trailing state entries with zero dynamics) are states here like any other: no special
-case. A system this cannot compile (a hand-written certificate, constants given as arrays of
-samples, an expression outside the whitelist) gives None, and the caller keeps the generic
-code.
+case. A system this cannot compile (a hand-written certificate or ``compiled`` hook,
+constants given as arrays of samples, an expression outside the whitelist) gives None, and the
+caller keeps the generic code; a hook generated from the same expressions (its class says
+``GENERATED = True``: :mod:`rfggd_cli.control.batch_rows`) is no obstacle.
 """
 
 from __future__ import annotations
@@ -305,7 +306,8 @@ def generate(ctrl: CBFCLFQP) -> tuple[str, np.ndarray]:
     from rfggd_cli.control.expression_parts import ExpressionCertificate, ExpressionDynamics
 
     dyn = ctrl.dynamics
-    if ctrl.compiled is not None or not isinstance(dyn, ExpressionDynamics):
+    hand_written = ctrl.compiled is not None and not getattr(ctrl.compiled, "GENERATED", False)
+    if hand_written or not isinstance(dyn, ExpressionDynamics):
         raise Unsupported("not an expression system")
     certs = ctrl.certificates
     if not all(isinstance(c, ExpressionCertificate) for c in certs):
@@ -402,8 +404,8 @@ def cache_dir() -> Path | None:
     return None
 
 
-def load(source: str) -> tuple[Any, Path | None]:
-    """The compiled ``rows`` of a generated module: written once to the cache directory under
+def load(source: str, function: str = "rows") -> tuple[Any, Path | None]:
+    """The compiled ``function`` of a generated module: written once to the cache directory under
     the hash of its text (and numba's version), imported from there so that numba caches its
     machine code beside it; a file whose text is not exactly this source is rewritten. Where
     no directory serves (none writable, or numba cannot cache there), it is compiled in memory
@@ -415,12 +417,13 @@ def load(source: str) -> tuple[Any, Path | None]:
     folder = cache_dir()
     if folder is not None:
         try:
-            return _import(folder / f"{name}.py", name, source), folder / f"{name}.py"
+            module = _import(folder / f"{name}.py", name, source)
+            return getattr(module, function), folder / f"{name}.py"
         except (OSError, RuntimeError):  # unwritable after all, or numba found no cache locator
             sys.modules.pop(name, None)
     namespace: dict[str, Any] = {}
     exec(compile(source.replace("cache=True", "cache=False"), name, "exec"), namespace)
-    return namespace["rows"], None
+    return namespace[function], None
 
 
 def _import(path: Path, name: str, source: str) -> Any:
@@ -438,7 +441,7 @@ def _import(path: Path, name: str, source: str) -> Any:
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # numba's cached code finds its module's globals by name
     spec.loader.exec_module(module)
-    return module.rows
+    return module
 
 
 __all__ = ["FastRows", "Unsupported", "cache_dir", "fast_rows", "generate", "load"]

@@ -69,7 +69,8 @@ class FastStep:
 
 def fast_step(ctrl: CBFCLFQP, t0: float, x0: np.ndarray, theta0: np.ndarray) -> FastStep | None:
     """The fast step of an expression system's controller, checked against
-    :meth:`CBFCLFQP.step_data` at (t₀, x₀; θ₀) (None where it does not apply or disagrees)."""
+    :meth:`CBFCLFQP.generic_step_data` at (t₀, x₀; θ₀) (None where it does not apply or
+    disagrees)."""
     rows = fast_rows(ctrl)
     if rows is None:
         return None
@@ -79,7 +80,7 @@ def fast_step(ctrl: CBFCLFQP, t0: float, x0: np.ndarray, theta0: np.ndarray) -> 
     theta0 = np.ascontiguousarray(theta0, dtype=np.float64)
     with np.errstate(all="ignore"):
         mine = [a.copy() for a in rows(float(t0), x0, theta0)]
-        G, h, f, g = ctrl.step_data(float(t0), x0[None], theta0[None])
+        G, h, f, g = ctrl.generic_step_data(float(t0), x0[None], theta0[None])
         generic = [G[0], h[0], np.asarray(ctrl.q(float(t0), x0[None]))[0], f[0], g[0]]
     for a, b in zip(mine, generic, strict=True):
         if a.shape != b.shape:

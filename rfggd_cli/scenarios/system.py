@@ -45,6 +45,7 @@ from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr
 from rfggd_cli.config.base import ConfigModel, Expression
 from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.spec import ScenarioWithConstants
+from rfggd_cli.control.batch_rows import BatchRows
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
 from rfggd_cli.control.certificates import CLASS_K
 from rfggd_cli.control.scenario import Scenario, rate_bounds
@@ -275,6 +276,7 @@ def build(config: ExperimentConfig) -> Scenario:
         slack_weights=tuple(c.slack_weight for c in block.clfs),
         bounds=system.bounds,
         param_names=names,
+        compiled=BatchRows(),
     )
     return Scenario(
         name="system",

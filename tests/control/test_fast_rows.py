@@ -29,7 +29,7 @@ def _cache(tmp_path_factory, monkeypatch):
 
 
 def generic(ctrl, t, x, theta):
-    G, h, f, g = ctrl.step_data(t, x[None], theta[None])
+    G, h, f, g = ctrl.generic_step_data(t, x[None], theta[None])
     return G[0], h[0], np.asarray(ctrl.q(t, x[None]))[0], f[0], g[0]
 
 

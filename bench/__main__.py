@@ -516,9 +516,10 @@ def _import_sweep() -> int:
 
 
 def bench_expression_systems(rows):
-    """Rollouts of the expression-defined car and leader-follower against the hand-written
-    scenarios' generic code, the same batch in the same process (goal: within 2x); the
-    hand-written leader-follower's compiled rows (_leader_follower_kernel) are shown too."""
+    """Rollouts of the expression-defined car and leader-follower (their rows compiled,
+    rfggd_cli.control.batch_rows) against the hand-written scenarios, the same batch in the same
+    process: within 2x of the car's generic code, within 1.2x of the hand-written
+    leader-follower's compiled rows (_leader_follower_kernel)."""
     import dataclasses
     from pathlib import Path
 
@@ -542,21 +543,24 @@ def bench_expression_systems(rows):
         plain = dataclasses.replace(b, controller=dataclasses.replace(b.controller, compiled=None))
         t_b = _median_time(lambda b=plain, th=thetas_b, n=steps: rollout(b, th, n, record=False), 5)
         t_w = _median_time(lambda w=w, th=thetas_w, n=steps: rollout(w, th, n, record=False), 5)
+        target = f"<= 2x hand-written: {t_w / t_b:.2f}x"
         compiled = ""
-        if b.controller.compiled is not None:
+        if b.controller.compiled is not None:  # both compiled: the goal is 1.2x
             t_c = _median_time(lambda b=b, th=thetas_b, n=steps: rollout(b, th, n, record=False), 5)
             compiled = f"; its compiled rows {t_c * 1e3:.1f} ms"
+            target = f"<= 1.2x hand-written compiled: {t_w / t_c:.2f}x"
         rows.append(
             (
-                f"{label} as expressions: rollout of {batch} x {steps} steps",
+                f"{label} as expressions (compiled rows): rollout of {batch} x {steps} steps",
                 t_w,
-                f"<= 2x hand-written: {t_w / t_b:.2f}x",
+                target,
                 f"hand-written scenario, generic code {t_b * 1e3:.1f} ms{compiled}",
             )
         )
 
 
 from bench.compile_costs import bench_compile  # noqa: E402
+from bench.online import bench_online  # noqa: E402
 from bench.qp_parity import bench_qp150, bench_qp_eq  # noqa: E402
 from bench.single_step import bench_online_step, bench_single_step  # noqa: E402
 
@@ -574,6 +578,7 @@ BENCHES = {
     "cluster": bench_cluster,
     "step": bench_single_step,
     "online_step": bench_online_step,
+    "online": bench_online,
     "compile": bench_compile,
 }
 

@@ -3,8 +3,9 @@ r"""Online receding-horizon RFGGD (paper §VI-B): adaptation before every contro
 At control step k (state x_k, parameters θ_k):
 
 1. roll out H steps ahead from (t_k, x_k) with θ_k and differentiate;
-2. adapt: Case 1 (∇θR over the look-ahead) when the look-ahead is feasible, Case 2 (the
-   infeasibility at the failing look-ahead step) otherwise. ``verified``: one trust-region
+2. adapt: Case 1 (∇θR over the look-ahead) when the look-ahead is feasible and k is a
+   multiple of ``replan_every`` (θ is kept at the other steps), Case 2 (the infeasibility at
+   the failing look-ahead step) at every step where it is infeasible. ``verified``: one trust-region
    step (:mod:`rfggd_cli.adapt.trust_region`) whose radii Δ, Δ·shrink, … (at most
    ``MAX_TRIES``, not below ``trust_radius_min``) are evaluated as one batched rollout; the
    first acceptable candidate wins, a rejection of all keeps θ and shrinks Δ (floored at
@@ -20,6 +21,13 @@ At control step k (state x_k, parameters θ_k):
 3. apply u_k = π_QP(t_k, x_k; θ_{k+1}) and step the true system.
 
 H = 0 means constant parameters (no adaptation). The trust radius persists across control steps.
+
+**Never earlier than the look-ahead saw.** Every accepted update is at least as good as keeping
+θ on the look-ahead by the acceptance order (:func:`rfggd_cli.adapt.assess.better`), and the
+look-ahead of step k + 1 is the accepted one of step k shifted by a step, so k + T_k (T_k: the
+feasible steps of the look-ahead seen at step k) never decreases in the model's own closed
+loop: a run ends no earlier than min(H, the constant θ's failure step)
+(``tests/test_online_replan.py``).
 
 **Look-aheads are reused.** θ_{k+1} was rolled out from x_k (the look-ahead of step 1, or the
 candidate that was accepted), so u_k is that rollout's first input, x_{k+1} its second state,

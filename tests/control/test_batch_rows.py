@@ -1,7 +1,9 @@
 """The compiled batch rows of expression systems (rfggd_cli.control.batch_rows), the step data
-of their rollouts, against the generic NumPy code (CBFCLFQP.generic_step_data) on every shipped
-expression config at random states, times and θ: equal to the bit where the expressions are
-rational, to 1e-13 of the largest entry otherwise; rollouts bit for bit the generic ones."""
+of their rollouts and sensitivities, against the generic NumPy code
+(CBFCLFQP.generic_step_data) on every shipped expression config at random states, times and θ:
+equal to the bit where the expressions are rational, to 1e-13 of the largest entry otherwise;
+rollouts bit for bit the generic ones; complex-step Jacobians and rollout sensitivities to
+1e-13 of the largest entry."""
 
 from __future__ import annotations
 
@@ -11,10 +13,12 @@ import numpy as np
 import pytest
 
 from rfggd_cli.closed_loop import rollout
+from rfggd_cli.complex_step import jacobians
 from rfggd_cli.config import load_config
 from rfggd_cli.control.batch_rows import BatchRows
 from rfggd_cli.control.scenario import with_margin
 from rfggd_cli.scenarios import build_scenario
+from rfggd_cli.sensitivity import rollout_jacobians
 from tests.control.test_fast_rows import RATIONAL, REL, SINK, SYSTEMS
 from tests.paths import CONFIGS
 
@@ -89,17 +93,65 @@ def test_rollouts_with_the_batch_rows_are_the_generic_rollouts_bit_for_bit(name,
 
 
 def test_what_the_batch_rows_do_not_take_goes_to_the_generic_code():
+    torch = pytest.importorskip("torch")  # the torch extra: part of make test's install
     sc = build_scenario(load_config(CONFIGS / "acc.yaml"))
     ctrl = sc.controller
     t, x, theta = random_batch(sc, 4)
     hook = ctrl.compiled
-    assert hook(ctrl, t, x + 0j, theta) is None  # complex step (sensitivities)
-    assert hook(ctrl, np.array([t] * 4), x, theta) is None  # a time per row
+    assert hook(ctrl, np.array([t] * 4), x, theta) is None  # a time per row, real arrays
     assert hook(ctrl, t, x[0], theta[0]) is None  # one unbatched state
     assert hook(ctrl, t, x.astype(np.float32), theta) is None
-    G, h, _, _ = ctrl.step_data(t, x + 0j, theta + 0j)  # the generic code, complex
-    G_real, h_real, _, _ = ctrl.step_data(t, x, theta)
-    assert np.array_equal(G.real, G_real) and np.array_equal(h.real, h_real)
+    assert hook(ctrl, t + 0j, x + 0j, theta[:3] + 0j) is None  # batches that disagree
+    assert hook(ctrl, t, torch.tensor(x), torch.tensor(theta)) is None
+
+
+def complex_step_jacobians(scenario, ctrl, B=40, seed=1):
+    """∂(G, h_G)/∂(x, θ) at random points by complex step through ``ctrl.constraints``."""
+    _, x, theta = random_batch(scenario, B, seed)
+    ts = np.random.default_rng(seed).uniform(0.0, 10.0, B)  # a time per point
+    return jacobians(lambda t_, x_, th_: ctrl.constraints(t_, x_, th_), (ts, x, theta), (1, 2))
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_complex_batch_rows_give_the_generic_jacobians(name):
+    """The complex variant (complex-safe abs, sign, atan2; a time per row) under the complex
+    step of the sensitivities: the generic code's Jacobians to 1e-13 of the largest entry."""
+    sc = build_scenario(load_config(CONFIGS / name))
+    plain = dataclasses.replace(sc.controller, compiled=None)
+    mine, ref = complex_step_jacobians(sc, sc.controller), complex_step_jacobians(sc, plain)
+    assert sc.controller.compiled._parts(sc.controller, "complex") is not None  # it served
+    for a, b in zip(mine, ref, strict=True):
+        assert a.shape == b.shape
+        assert np.abs(a - b).max() <= REL * max(1.0, np.abs(b).max())
+
+
+def test_complex_rows_of_every_function_and_a_margin_per_row(tmp_path):
+    path = tmp_path / "sink.yaml"
+    path.write_text(SINK, encoding="utf-8")
+    for sc in (build_scenario(load_config(path)),
+               with_margin(build_scenario(load_config(CONFIGS / "double_integrator.yaml")),
+                           0.3, True, 1.0)):  # fmt: skip
+        plain = dataclasses.replace(sc.controller, compiled=None)
+        mine, ref = complex_step_jacobians(sc, sc.controller), complex_step_jacobians(sc, plain)
+        for a, b in zip(mine, ref, strict=True):
+            assert np.abs(a - b).max() <= REL * max(1.0, np.abs(b).max())
+
+
+@pytest.mark.parametrize("name", ["acc.yaml", "leader_follower_system.yaml"])
+def test_sensitivities_on_the_compiled_rows_are_the_generic_ones(name):
+    sc = build_scenario(load_config(CONFIGS / name, ["controller.params.alpha=5"]
+                                    if name == "acc.yaml" else []))  # fmt: skip
+    plain = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, compiled=None))
+    roll = rollout(sc, sc.theta0, 400)
+    a, b = rollout_jacobians(sc, roll), rollout_jacobians(plain, roll)
+    assert a.T == b.T
+    for field in ("d_margins", "d_x", "d_reward"):
+        x, y = getattr(a, field), getattr(b, field)
+        assert np.abs(x - y).max() <= REL * max(1.0, np.abs(y).max()), field
+    if name == "acc.yaml":  # it fails at 303: the failing step's C1 and its derivative too
+        assert a.T == 303 and np.abs(a.d_C1_fail - b.d_C1_fail).max() <= REL * max(
+            1.0, np.abs(b.d_C1_fail).max()
+        )
 
 
 def test_constants_given_per_sample_keep_the_generic_code():

@@ -563,6 +563,7 @@ from bench.compile_costs import bench_compile  # noqa: E402
 from bench.online import bench_online  # noqa: E402
 from bench.qp_parity import bench_qp150, bench_qp_eq  # noqa: E402
 from bench.single_step import bench_online_step, bench_single_step  # noqa: E402
+from bench.socp import bench_socp  # noqa: E402
 
 BENCHES = {
     "qp": bench_single_qp,
@@ -580,6 +581,7 @@ BENCHES = {
     "online_step": bench_online_step,
     "online": bench_online,
     "compile": bench_compile,
+    "socp": bench_socp,
 }
 
 

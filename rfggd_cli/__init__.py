@@ -15,7 +15,9 @@ The public API, in the order of a session (``docs/python.md`` shows each):
 * your own loop: :class:`Controller` (``u, info = ctrl(t, x)``, from a config or a finished
   run), :class:`OnlineAdapter` (online RFGGD, one call per control step), :class:`StepInfo`;
 * the QP layer: :func:`solve_qp` (torch, differentiable), :func:`solve_arrays` (NumPy,
-  batched), :class:`QPStatus`.
+  batched), :class:`QPStatus`;
+* second-order-cone programs: :class:`NormCone`, :func:`socp_from_rows`, :func:`solve_socp`,
+  and their derivatives :func:`socp_jvp`, :func:`socp_vjp`.
 
 Every name is imported from its module on first use, so ``import rfggd_cli`` (which every
 ``rfggd`` command runs) imports nothing heavy; ``__version__`` is read from the installed
@@ -53,6 +55,11 @@ if TYPE_CHECKING:
     from rfggd_cli.scenarios import build_scenario as build_scenario
     from rfggd_cli.scenarios import make_scenario as make_scenario
     from rfggd_cli.sensitivity import rollout_jacobians as rollout_jacobians
+    from rfggd_cli.socp import NormCone as NormCone
+    from rfggd_cli.socp import socp_from_rows as socp_from_rows
+    from rfggd_cli.socp import socp_jvp as socp_jvp
+    from rfggd_cli.socp import socp_vjp as socp_vjp
+    from rfggd_cli.socp import solve_socp as solve_socp
     from rfggd_cli.sweep import run_sweep as run_sweep
 
 _NAMES = {
@@ -82,6 +89,11 @@ _NAMES = {
     "solve_qp": "rfggd_cli.qp",
     "solve_arrays": "rfggd_cli.qp",
     "QPStatus": "rfggd_cli.qp",
+    "NormCone": "rfggd_cli.socp",
+    "socp_from_rows": "rfggd_cli.socp",
+    "solve_socp": "rfggd_cli.socp",
+    "socp_jvp": "rfggd_cli.socp",
+    "socp_vjp": "rfggd_cli.socp",
 }
 
 __all__ = list(_NAMES)

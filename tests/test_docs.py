@@ -63,6 +63,7 @@ PYTHON_MD_PRINTS = [  # per python block of docs/python.md, what it prints (in p
     ["constant 0 91 1.0\nrandom 0 142 30.0\nrandom 1 142 30.0\nrfggd 0 142 12.0\n"],
     ["[500 121]", "121 (6, 3)"],
     ["optimal [0.5, 0.5]"],
+    ["optimal [1.5, 2.0] [-0.08, 0.06]"],
 ]  # fmt: skip
 
 

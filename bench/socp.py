@@ -1,0 +1,86 @@
+"""``python -m bench socp``: one SOCP controller step, forward and backward (issue 27).
+
+The problem is a CBF controller with a norm bound on its input: z = (a_x, a_y, δ),
+min ½‖a − a_nom‖² + 50 δ² s.t. two barrier rows G z ≤ h and ‖(a_x, a_y)‖₂ ≤ a_max (active).
+rfggd: :func:`rfggd_cli.socp.solve_socp` (Clarabel, Newton polish, the answer checked) and one
+:func:`rfggd_cli.socp.socp_vjp` (∂(wᵀz)/∂ of every row); references in the same process:
+cvxpylayers (diffcp with Clarabel inside, forward + backward through torch) and Clarabel alone
+(the same standard form, forward only, nothing checked or differentiated).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.timing import _median_time
+
+
+def _problem():
+    from rfggd_cli.socp import NormCone
+
+    P = np.diag([1.0, 1.0, 100.0])
+    a_nom = np.array([3.0, -1.0])
+    q = np.concatenate([-a_nom, [0.0]])
+    G = np.array([[1.0, 0.5, -1.0], [-0.3, 1.0, 0.0]])
+    h = np.array([0.8, 1.5])
+    F = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    cone = NormCone(F, np.zeros(2), np.zeros(3), 1.0)
+    return P, q, G, h, cone
+
+
+def bench_socp(rows: list[tuple]) -> None:
+    import clarabel
+    import cvxpy as cp
+    import scipy.sparse as sp
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    from rfggd_cli.socp import socp_from_rows, socp_vjp, solve_socp
+    from rfggd_cli.socp.solve import _settings
+
+    P, q, G, h, cone = _problem()
+    w = np.array([1.0, -0.5, 0.2])
+
+    def ours():
+        prob = socp_from_rows(P, q, G, h, [cone])
+        sol = solve_socp(prob)
+        return socp_vjp(prob, sol, w)
+
+    prob = socp_from_rows(P, q, G, h, [cone])
+
+    def clarabel_alone():
+        Ps = sp.csc_matrix(np.triu(P))
+        s = clarabel.DefaultSolver(Ps, prob.q.copy(), sp.csc_matrix(prob.A), prob.b.copy(),
+                                   prob.dims.clarabel(), _settings())  # fmt: skip
+        return s.solve()
+
+    z = cp.Variable(3)
+    qp, Gp, hp, Fp, dp = (
+        cp.Parameter(3),
+        cp.Parameter((2, 3)),
+        cp.Parameter(2),
+        cp.Parameter((2, 3)),
+        cp.Parameter(),
+    )
+    objective = cp.Minimize(0.5 * cp.sum_squares(np.sqrt(np.diag(P)) * z) + qp @ z)
+    cons = [Gp @ z <= hp, cp.norm(Fp @ z) <= dp]
+    layer = CvxpyLayer(cp.Problem(objective, cons), parameters=[qp, Gp, hp, Fp, dp], variables=[z])
+    args = [
+        torch.tensor(v, dtype=torch.float64, requires_grad=True) for v in (q, G, h, cone.F, cone.d)
+    ]
+    wt = torch.tensor(w)
+
+    def reference():
+        (zr,) = layer(*args, solver_args={"solve_method": "Clarabel"})
+        return torch.autograd.grad((wt * zr).sum(), args)
+
+    t_ours = _median_time(ours, 200)
+    t_clarabel = _median_time(clarabel_alone, 200)
+    t_layers = _median_time(reference, 30)
+    rows.append((
+        "one SOCP step (2 rows + a norm-bounded input), solve + socp_vjp",
+        t_ours,
+        f">= 10x cvxpylayers: {t_layers / t_ours:.1f}x",
+        f"cvxpylayers {t_layers * 1e3:.2f} ms; "
+        f"Clarabel alone (forward only) {t_clarabel * 1e3:.3f} ms",
+    ))  # fmt: skip

@@ -2,10 +2,13 @@
 
 The problem is a CBF controller with a norm bound on its input: z = (a_x, a_y, δ),
 min ½‖a − a_nom‖² + 50 δ² s.t. two barrier rows G z ≤ h and ‖(a_x, a_y)‖₂ ≤ a_max (active).
-rfggd: :func:`rfggd_cli.socp.solve_socp` (Clarabel, Newton polish, the answer checked) and one
-:func:`rfggd_cli.socp.socp_vjp` (∂(wᵀz)/∂ of every row); references in the same process:
-cvxpylayers (diffcp with Clarabel inside, forward + backward through torch) and Clarabel alone
-(the same standard form, forward only, nothing checked or differentiated).
+rfggd: :func:`rfggd_cli.socp.batch.solve_socp_batch` on a batch of one (the compiled interior
+point method, its answer checked) and one :func:`rfggd_cli.socp.socp_vjp` (∂(wᵀz)/∂ of every
+row); references in the same process: cvxpylayers (diffcp with Clarabel inside, forward +
+backward through torch), Clarabel alone (the same standard form, forward only, nothing checked
+or differentiated) and rfggd's Clarabel path (:func:`rfggd_cli.socp.solve_socp`: Clarabel, Newton
+polish, the check) with the same vjp. A second row solves 1000 such problems (random a_nom) in
+one batch, against the Clarabel path per problem.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ def bench_socp(rows: list[tuple]) -> None:
     from cvxpylayers.torch import CvxpyLayer
 
     from rfggd_cli.socp import socp_from_rows, socp_vjp, solve_socp
+    from rfggd_cli.socp.batch import solve_socp_batch
     from rfggd_cli.socp.solve import _settings
 
     P, q, G, h, cone = _problem()
@@ -43,8 +47,12 @@ def bench_socp(rows: list[tuple]) -> None:
 
     def ours():
         prob = socp_from_rows(P, q, G, h, [cone])
-        sol = solve_socp(prob)
-        return socp_vjp(prob, sol, w)
+        out = solve_socp_batch(prob.P, prob.q[None], prob.A[None], prob.b[None], prob.dims)
+        return socp_vjp(prob, out.one(0), w)
+
+    def clarabel_path():
+        prob = socp_from_rows(P, q, G, h, [cone])
+        return socp_vjp(prob, solve_socp(prob), w)
 
     prob = socp_from_rows(P, q, G, h, [cone])
 
@@ -74,13 +82,38 @@ def bench_socp(rows: list[tuple]) -> None:
         (zr,) = layer(*args, solver_args={"solve_method": "Clarabel"})
         return torch.autograd.grad((wt * zr).sum(), args)
 
-    t_ours = _median_time(ours, 200)
-    t_clarabel = _median_time(clarabel_alone, 200)
+    t_ours = _median_time(ours, 300)
+    t_path = _median_time(clarabel_path, 100)
+    t_clarabel = _median_time(clarabel_alone, 100)
     t_layers = _median_time(reference, 30)
     rows.append((
-        "one SOCP step (2 rows + a norm-bounded input), solve + socp_vjp",
+        "one SOCP step (2 rows + a norm-bounded input), solve + vjp",
         t_ours,
         f">= 10x cvxpylayers: {t_layers / t_ours:.1f}x",
-        f"cvxpylayers {t_layers * 1e3:.2f} ms; "
-        f"Clarabel alone (forward only) {t_clarabel * 1e3:.3f} ms",
+        f"cvxpylayers {t_layers * 1e3:.2f} ms; Clarabel alone (forward only) "
+        f"{t_clarabel * 1e3:.3f} ms ({t_clarabel / t_ours:.1f}x); rfggd's Clarabel path + vjp "
+        f"{t_path * 1e3:.3f} ms",
+    ))  # fmt: skip
+    _batch_row(rows, prob, solve_socp_batch, solve_socp)
+
+
+def _batch_row(rows, prob, solve_socp_batch, solve_socp) -> None:
+    import dataclasses
+
+    B = 1000
+    rng = np.random.default_rng(0)
+    qs = np.repeat(prob.q[None], B, 0)
+    qs[:, :2] += rng.normal(size=(B, 2)) * 2.0
+    As, bs = np.repeat(prob.A[None], B, 0), np.repeat(prob.b[None], B, 0)
+    t_batch = _median_time(lambda: solve_socp_batch(prob.P, qs, As, bs, prob.dims), 5)
+    out = solve_socp_batch(prob.P, qs, As, bs, prob.dims)
+    sample = 50
+    t_one = _median_time(lambda: [solve_socp(dataclasses.replace(prob, q=qs[i]))
+                                  for i in range(sample)], 3) / sample  # fmt: skip
+    rows.append((
+        f"{B} SOCP steps in one batch ({int((out.path == 0).sum())} by the compiled path)",
+        t_batch,
+        "",
+        f"rfggd's Clarabel path per problem {t_one * B * 1e3:.1f} ms projected from {sample} "
+        f"({t_one * B / t_batch:.0f}x)",
     ))  # fmt: skip

@@ -41,18 +41,26 @@ def kkt_equations(prob: SOCP, z: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def kkt_residual(prob: SOCP, z: np.ndarray, s: np.ndarray, y: np.ndarray) -> float:
-    """The largest of the residuals of stationarity, A z + s = b, complementarity and cone
-    membership of s and y, relative to (1 + the largest |q|, |b|)(1 + the largest |z|, |y|)."""
-    scale = 1.0 + max(np.abs(prob.q).max(initial=0.0), np.abs(prob.b).max(initial=0.0))
-    scale *= 1.0 + max(np.abs(z).max(initial=0.0), np.abs(y).max(initial=0.0))
+    """The largest relative KKT residual: stationarity |Pz + q + Aᵀy|∞ / (1 + max(|q|∞, |Pz|∞)),
+    the primal |Az + s − b|∞ / (1 + max(|b|∞, |Az|∞)), complementarity |s ∘ y|∞ /
+    (1 + max(|q|∞, |b|∞)) and how far s and y are outside K. No term is scaled by |y|: on an
+    infeasible problem an interior point's y grows without bound, and a residual relative to it
+    would vanish while the rows stay violated."""
+    P = 0.5 * (prob.P + prob.P.T)
+    Pz, Az = P @ z, prob.A @ z
+    qmax, bmax = _max_abs(prob.q), _max_abs(prob.b)
     parts = (
-        np.abs(0.5 * (prob.P + prob.P.T) @ z + prob.q + prob.A.T @ y).max(initial=0.0),
-        np.abs(prob.A @ z + s - prob.b).max(initial=0.0),
-        np.abs(jordan(s, y, prob.dims)).max(initial=0.0),
-        violation(s, prob.dims),
-        violation(y, prob.dims),
+        _max_abs(Pz + prob.q + prob.A.T @ y) / (1.0 + max(qmax, _max_abs(Pz))),
+        _max_abs(Az + s - prob.b) / (1.0 + max(bmax, _max_abs(Az))),
+        _max_abs(jordan(s, y, prob.dims)) / (1.0 + max(qmax, bmax)),
+        violation(s, prob.dims) / (1.0 + _max_abs(s)),
+        violation(y, prob.dims) / (1.0 + _max_abs(y)),
     )
-    return float(max(parts) / scale)
+    return float(max(parts))
+
+
+def _max_abs(v: np.ndarray) -> float:
+    return float(np.abs(v).max(initial=0.0))
 
 
 def solve_linear(M: np.ndarray, rhs: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ import pytest
 
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.socp import ConeDims, NormCone, socp_from_rows, solve_socp
+from rfggd_cli.socp.batch import COMPILED, solve_socp_batch
 from rfggd_cli.socp.cones import arrow, jordan, violation
 from tests.socp.problems import RowProblem, random_problem, reference_solution
 
@@ -38,10 +39,14 @@ def certificate_holds(rp: RowProblem, y: np.ndarray) -> bool:
 
 def compare(seed: int, count: int) -> dict[str, float]:
     rng = np.random.default_rng(seed)
-    worst, refined, infeasible, failed = 0.0, 0, 0, 0
+    worst, refined, infeasible, failed, compiled = 0.0, 0, 0, 0, 0
     for i in range(count):
         rp = random_problem(rng, infeasible=i % 5 == 4)
-        sol = solve_socp(socp_from_rows(rp.P, rp.q, rp.G, rp.h, rp.cones))
+        prob = socp_from_rows(rp.P, rp.q, rp.G, rp.h, rp.cones)
+        sol = solve_socp(prob)
+        fast = solve_socp_batch(prob.P, prob.q[None], prob.A[None], prob.b[None], prob.dims)
+        compiled += int(fast.path[0] == COMPILED)
+        assert fast.status[0] == sol.status and fast.certified[0], (i, fast.path[0])
         ref = reference_solution(rp)
         if i % 5 == 4:
             # infeasible by construction (two disjoint balls); cvxpy may call it "inaccurate"
@@ -62,12 +67,14 @@ def compare(seed: int, count: int) -> dict[str, float]:
         if ref.refined:
             refined += 1
             err = np.abs(sol.z - ref.z).max() / (1 + np.abs(ref.z).max())
-            assert err <= 1e-7, (i, err)
-            worst = max(worst, err)
+            err_fast = np.abs(fast.z[0] - ref.z).max() / (1 + np.abs(ref.z).max())
+            assert err <= 1e-7 and err_fast <= 1e-7, (i, err, err_fast)
+            worst = max(worst, err, err_fast)
     feasible = count - infeasible
     assert refined >= 0.97 * feasible and failed <= count // 2000, (refined, feasible, failed)
+    assert compiled >= 0.95 * feasible, (compiled, feasible)  # the compiled path serves
     return {"worst": worst, "refined": refined, "feasible": feasible, "infeasible": infeasible,
-            "reference_failed": failed}  # fmt: skip
+            "reference_failed": failed, "compiled": compiled}  # fmt: skip
 
 
 def test_random_socps_match_cvxpy():

@@ -5,9 +5,11 @@ One evaluation for a batch of B states and parameter vectors:
     (G, h_G, f, g) = rows at (t, x_b; θ_b)              (:meth:`CBFCLFQP.step_data`)
     z*_b = argmin ½zᵀPz + q(t, x_b)ᵀz  s.t.  G_b z ≤ h_G,b
 
-with z = (u, δ) (δ: one slack per CLF). The closed loop (:func:`rfggd_cli.closed_loop.rollout`)
-and the controller a user steps in their own loop (:class:`rfggd_cli.controller.Controller`)
-both evaluate the policy here, so there is one controller, not two.
+with z = (u, δ) (δ: one slack per CLF); a controller with norm bounds on its inputs solves the
+SOCP of the same rows and its cones instead (:func:`solve_conic`). The closed loop
+(:func:`rfggd_cli.closed_loop.rollout`) and the controller a user steps in their own loop
+(:class:`rfggd_cli.controller.Controller`) both evaluate the policy here, so there is one
+controller, not two.
 
 Shapes: x (B, n_x), θ (B, n_θ), t a float (seconds); G (B, p, n_z), h (B, p), f (B, n_x),
 g (B, n_x, n_u); z (B, n_z) (NaN where the QP is not solved), λ (B, p), status (B,) QPStatus
@@ -16,6 +18,7 @@ codes, active (B, p).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -23,6 +26,7 @@ import numpy as np
 
 from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
 from rfggd_cli.qp.batch import solve_arrays
+from rfggd_cli.qp.status import QPStatus
 
 
 @dataclass(frozen=True)
@@ -56,8 +60,49 @@ def evaluate_policy(
     quadratic cost when the caller holds it already (it is the same matrix every step)."""
     G, h, f, g = controller.step_data(t, x, theta)
     P = controller.P() if P is None else P
-    z, lam, status, active = solve_arrays(P, controller.q(t, x), G, h, backend=backend)
+    if controller.norm_bounds:
+        z, lam, status, active = solve_conic(controller, t, x, P, controller.q(t, x), G, h)
+    else:
+        z, lam, status, active = solve_arrays(P, controller.q(t, x), G, h, backend=backend)
     return PolicyStep(G, h, f, g, z, lam, status, active)
 
 
-__all__ = ["PolicyStep", "evaluate_policy"]
+def solve_conic(
+    controller: CBFCLFQP, t: float, x: np.ndarray, P: np.ndarray, q: np.ndarray,
+    G: np.ndarray, h: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """π at a controller with norm bounds: the SOCP of rows G z ≤ h and the cones of
+    :meth:`CBFCLFQP.cone_rows`, by :func:`rfggd_cli.socp.batch.solve_socp_batch` (a problem
+    with a row h = ±∞ by Clarabel, rows h = +∞ dropped; h = −∞ is infeasible). Returns z (NaN
+    where not optimal), λ of the rows, the status codes and the active rows (s_j ≤ 1e-9 (1 + |h_j|)
+    with λ_j > 0), as :func:`~rfggd_cli.qp.batch.solve_arrays` does."""
+    from rfggd_cli.socp import SOCP, ConeDims, solve_socp
+    from rfggd_cli.socp.batch import solve_socp_batch
+
+    B, p = h.shape
+    A_c, b_c = controller.cone_rows(t, x)
+    A = np.concatenate([G, np.broadcast_to(A_c, (B, *A_c.shape))], 1)
+    b = np.concatenate([h, b_c], 1)
+    dims = ConeDims(p, controller.cone_sizes)
+    regular = np.isfinite(h).all(1)
+    out = solve_socp_batch(P, q[regular], A[regular], b[regular], dims)
+    z, y, s = np.full((B, G.shape[2]), np.nan), np.zeros((B, b.shape[1])), np.zeros_like(b)
+    status = np.empty(B, dtype=np.int8)
+    z[regular], y[regular], s[regular], status[regular] = out.z, out.y, out.s, out.status
+    for i in np.flatnonzero(~regular):
+        keep = np.flatnonzero(h[i] != np.inf)
+        rows = np.concatenate([keep, p + np.arange(A_c.shape[0])])
+        one = solve_socp(SOCP(P, q[i], A[i, rows], b[i, rows], ConeDims(keep.size, dims.soc),
+                              keep, p))  # fmt: skip
+        if (h[i] == -np.inf).any():
+            one = dataclasses.replace(one, status=QPStatus.INFEASIBLE)
+        z[i], status[i] = one.z, int(one.status)
+        y[i, rows], s[i, rows] = one.y, one.s
+    ok = status == QPStatus.OPTIMAL
+    z[~ok] = np.nan
+    lam = np.where(ok[:, None], np.maximum(y[:, :p], 0.0), np.nan)
+    active = ok[:, None] & (lam > 0.0) & (s[:, :p] <= 1e-9 * (1.0 + np.abs(h)))
+    return z, lam, status, active
+
+
+__all__ = ["PolicyStep", "evaluate_policy", "solve_conic"]

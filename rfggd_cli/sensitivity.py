@@ -29,6 +29,7 @@ import numpy as np
 from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.complex_step import jacobians
 from rfggd_cli.control.scenario import Scenario
+from rfggd_cli.errors import RfggdError
 from rfggd_cli.qp import kkt
 
 
@@ -63,6 +64,10 @@ def rollout_jacobians(
     change the derivatives.
     """
     ctrl, dt = scenario.controller, scenario.dt
+    if ctrl.norm_bounds:
+        raise RfggdError(
+            "rollout sensitivities of a controller with norm bounds (an SOCP) are not built yet"
+        )
     dyn = scenario.dynamics if dynamics is None else dynamics
     T = int(roll.time_to_infeasibility[b])
     fails = T < roll.steps

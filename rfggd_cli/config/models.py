@@ -64,15 +64,32 @@ MIN_DT = 1e-9  # s; 1/dt bounds the class-K rates
 RATE_TOL = 1e-9  # relative slack on α·dt ≤ 1, so that α = 1/dt from a linspace passes
 
 
+class NormBoundConfig(ConfigModel):
+    """‖(u_i for i in ``inputs``)‖₂ ≤ ``max``: a second-order cone in the controller."""
+
+    inputs: Annotated[list[str], Field(min_length=1)]
+    max: PositiveFloat
+
+    @field_validator("inputs")
+    @classmethod
+    def _distinct(cls, value: list[str]) -> list[str]:
+        if len(set(value)) != len(value):
+            raise ValueError(f"expected distinct inputs, got {value}")
+        return value
+
+
 class ControllerConfig(ConfigModel):
     """Controller parameters θ by name (class-K rates in 1/s, and ``k`` for a CLF), input bounds
     ``{input: [lo, hi]}`` (numbers, ``±.inf`` for an open side, or for expression systems
-    expressions in t, x and the constants), the QP backend, and an optional robustness margin
+    expressions in t, x and the constants), norm bounds ``[{inputs: [a, b], max: c}]``
+    (‖(u_a, u_b)‖₂ ≤ c, a number: a second-order cone, so that the controller is an SOCP), the
+    QP backend, and an optional robustness margin
     ε ≥ 0 in every CBF row (ḣ ≥ −α κ(h) + ε; with ``tune_margin`` it is a parameter, ``margin``,
     that adaptation tunes in 0 ≤ ε ≤ ``margin_max``)."""
 
     params: dict[str, NonNegFloat] = Field(default_factory=dict)
     input_bounds: dict[str, tuple[BoundValue, BoundValue]] = Field(default_factory=dict)
+    input_norm_bounds: list[NormBoundConfig] | None = None  # unset: not in the dumped config
     backend: Literal["fast", "clarabel"] = "fast"
     margin: NonNegFloat = 0.0
     tune_margin: bool = False
@@ -268,6 +285,14 @@ def _resolve(config: ExperimentConfig) -> list[str]:
                 f"controller.input_bounds.{name}: expected numbers or ±.inf (expressions in t "
                 f"and x are for expression systems, `scenario: system`)"
             )
+    for i, nb in enumerate(config.controller.input_norm_bounds or ()):
+        for name in nb.inputs:
+            if name not in inputs:
+                problems.append(
+                    f"controller.input_norm_bounds.{i}.inputs: {name} is not an input of "
+                    f"scenario {spec.name} (expected {', '.join(inputs) or 'none'})"
+                    f"{suggest(name, inputs)}"
+                )
     if problems:
         return problems
     config.controller.params = {
@@ -281,6 +306,12 @@ def _resolve(config: ExperimentConfig) -> list[str]:
         return [
             f"adaptation.variant: {a.variant} contradicts method {a.method} (which is "
             f"variant {fixed}); give one of them"
+        ]
+    if config.controller.input_norm_bounds and a.uses_rfggd():
+        return [
+            f"adaptation.method: {a.method} differentiates the closed loop, which a controller "
+            "with controller.input_norm_bounds (an SOCP) does not support yet; use a black-box "
+            "method (constant, grid, random, cmaes, optuna) or none"
         ]
     if a.mode == "online" and not a.is_constant() and not a.uses_rfggd():
         return [

@@ -19,6 +19,11 @@ In the form ½zᵀPz + qᵀz, Gz ≤ h_G:  P = blockdiag(H, 2Q₁, …, 2Q_m), q
     CLF row:  G = [ ∇V_j g, −e_j],     h_G = −∂V_j/∂t − ∇V_j·f − k_j V_j,
     bounds:   G = [±e_j, 0],           h_G = u_hi,j or −u_lo,j.
 
+Norm bounds ‖u_I‖₂ ≤ c_I(t, x) on a group I of inputs (``norm_bounds``) are second-order cones,
+not rows of G: the controller is then an SOCP (:mod:`rfggd_cli.socp`), each bound the cone block
+s = (c_I, u_I) ∈ Q^{|I|+1} of the standard form A z + s = b, with A = [0; −E_I] and
+b = (c_I, 0) (E_I selects the inputs I of z); :meth:`CBFCLFQP.cone_rows` gives them.
+
 H = None and no CLF gives an LP (the car: max u, i.e. l = −1). The constraint margins at the
 solution are e = h_G − G z* ≥ 0; writing e_j = C1_j + C2_jᵀu, the u-independent part is
 C1_j = h_G,j (paper §V-B, Case 2). θ is ordered as ``param_names``. Functions accept NumPy arrays
@@ -75,6 +80,25 @@ def bound_rows(
 
 
 @dataclass(frozen=True)
+class NormBoundRow:
+    """One norm bound ‖(u_i)_{i ∈ indices}‖₂ ≤ value: a second-order cone of size
+    len(indices) + 1 (module docstring)."""
+
+    indices: tuple[int, ...]
+    names: tuple[str, ...]  # the inputs' names
+    value: BoundValue
+
+    @property
+    def name(self) -> str:
+        """``norm_<inputs>``, e.g. ``norm_ax_ay``."""
+        return "norm_" + "_".join(self.names)
+
+    def rhs(self, t: Any, x: Any) -> Any:
+        """c_I(t, x), shape (B,)."""
+        return self.value(t, x) if callable(self.value) else self.value + 0.0 * as_time(t, x)
+
+
+@dataclass(frozen=True)
 class CBFCLFQP:
     """CBF-CLF-QP builder; see the module docstring for the maths."""
 
@@ -85,6 +109,7 @@ class CBFCLFQP:
     linear_cost: tuple[float, ...] | Callable[[Any, Any], Any] | None = None  # l or l(t, x)
     slack_weights: tuple[float, ...] = ()  # Q_j, one per CLF
     bounds: tuple[BoundRow, ...] = ()
+    norm_bounds: tuple[NormBoundRow, ...] = ()  # second-order cones (module docstring)
     param_names: tuple[str, ...] = field(default=())
     margin: float = 0.0  # ε in every CBF row (module docstring)
     margin_param: str | None = None  # the θ entry that is ε, when adaptation tunes it
@@ -208,6 +233,25 @@ class CBFCLFQP:
         G_b = xp.const(self.bound_matrix(), x) + zero
         h_b = xp.stack([b.rhs(t, x) for b in self.bounds], -1)
         return xp.concat([G_u, G_b], -2), xp.concat([h_G, h_b], -1), f, g
+
+    @property
+    def cone_sizes(self) -> tuple[int, ...]:
+        """The size of each norm bound's cone, |I| + 1."""
+        return tuple(len(nb.indices) + 1 for nb in self.norm_bounds)
+
+    def cone_rows(self, t: Any, x: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The norm bounds in standard form: A_c (m_c, n_z) constant and b_c (B, m_c), so that
+        s = b_c − A_c z = (c_I, u_I) per bound must lie in its cone (m_c = Σ (|I| + 1))."""
+        A = np.zeros((sum(self.cone_sizes), self.n_z))
+        cols, r = [], 0
+        for nb in self.norm_bounds:
+            value = np.asarray(nb.rhs(t, x), dtype=float)
+            cols.append(value)
+            for j, i in enumerate(nb.indices):
+                A[r + 1 + j, i] = -1.0
+                cols.append(np.zeros_like(value))
+            r += len(nb.indices) + 1
+        return A, np.stack(cols, -1)
 
     def qp_data(self, t: Any, x: Any, theta: Any) -> tuple[np.ndarray, Any, Any, Any]:
         """(P, q, G, h_G): P constant (n_z, n_z); q (B, n_z); G (B, p, n_z); h_G (B, p)."""

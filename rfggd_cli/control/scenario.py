@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from rfggd_cli.control.cbf_clf_qp import CBFCLFQP
+from rfggd_cli.control.cbf_clf_qp import CBFCLFQP, NormBoundRow
 from rfggd_cli.control.dynamics import ControlAffine
 
 Reward = Callable[[Any, Any, Any], Any]  # r(t, x (B, n_x), u (B, n_u)) -> (B,)
@@ -93,5 +93,21 @@ def with_margin(scenario: Scenario, margin: float, tune: bool, margin_max: float
     )
 
 
+def with_norm_bounds(
+    scenario: Scenario, norm_bounds: tuple[tuple[tuple[str, ...], float], ...]
+) -> Scenario:
+    """The scenario whose controller also bounds ‖u_I‖₂ ≤ c for each (inputs I by name, c):
+    second-order cones, so that its controller is an SOCP (:mod:`rfggd_cli.control.cbf_clf_qp`)."""
+    if not norm_bounds:
+        return scenario
+    names = scenario.dynamics.input_names
+    rows = tuple(
+        NormBoundRow(tuple(names.index(n) for n in inputs), tuple(inputs), float(value))
+        for inputs, value in norm_bounds
+    )
+    ctrl = scenario.controller
+    return replace(scenario, controller=replace(ctrl, norm_bounds=ctrl.norm_bounds + rows))
+
+
 __all__ = ["MARGIN_PARAM", "Extras", "Reward", "Scenario", "WithConstants", "rate_bounds",
-           "with_margin"]  # fmt: skip
+           "with_margin", "with_norm_bounds"]  # fmt: skip

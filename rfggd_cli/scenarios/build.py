@@ -1,10 +1,10 @@
 """The numerical scenario of a config: the only module of the scenarios package that parses one.
 
 :func:`build_scenario` calls the scenario module's ``build(config)`` (its
-:class:`~rfggd_cli.config.spec.ScenarioSpec`), applies the controller's robustness margin and,
-for a scenario with uncertain constants, attaches how its closed loop takes other values of them
-(``Scenario.with_constants``, used by Monte Carlo samples). :func:`make_scenario` builds one from
-Python keywords, validated exactly like a config file.
+:class:`~rfggd_cli.config.spec.ScenarioSpec`), applies the controller's robustness margin and
+its input norm bounds and, for a scenario with uncertain constants, attaches how its closed loop
+takes other values of them (``Scenario.with_constants``, used by Monte Carlo samples).
+:func:`make_scenario` builds one from Python keywords, validated exactly like a config file.
 """
 
 from __future__ import annotations
@@ -17,13 +17,15 @@ from rfggd_cli.config.loading import parse_config
 from rfggd_cli.config.models import ExperimentConfig
 from rfggd_cli.config.registry import find_scenario, register_scenario
 from rfggd_cli.config.spec import ScenarioSpec
-from rfggd_cli.control.scenario import Scenario, with_margin
+from rfggd_cli.control.scenario import Scenario, with_margin, with_norm_bounds
 
 
 def build_scenario(config: ExperimentConfig) -> Scenario:
     """The numerical scenario of a validated config (module docstring)."""
     spec, c = config.spec, config.controller
     scenario = with_margin(spec.build(config), c.margin, c.tune_margin, c.margin_max)
+    norms = tuple((tuple(nb.inputs), nb.max) for nb in c.input_norm_bounds or ())
+    scenario = with_norm_bounds(scenario, norms)
     # a ScenarioWithConstants, or a plugin's spec that defines with_constants itself
     swap = getattr(spec, "with_constants", None)
     if callable(swap):

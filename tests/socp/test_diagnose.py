@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -50,7 +51,9 @@ def _cvxpy_slacks(rp) -> tuple[np.ndarray, np.ndarray, float]:
     # ‖(s, t)‖₂, the same minimiser as Σ s² + Σ t², whose canonical form cvxpy solves ~1e-5 off
     obj = cp.norm(cp.hstack([s, t]) if p else t)
     problem = cp.Problem(cp.Minimize(obj), cons)
-    problem.solve(solver="CLARABEL", tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    with warnings.catch_warnings():  # "solution may be inaccurate": compared to 1e-5 below
+        warnings.simplefilter("ignore", UserWarning)
+        problem.solve(solver="CLARABEL", tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
     return (
         (np.asarray(s.value) if p else np.zeros(0)),
         np.asarray(t.value),

@@ -29,7 +29,6 @@ import numpy as np
 from rfggd_cli.closed_loop import Rollout
 from rfggd_cli.complex_step import jacobians
 from rfggd_cli.control.scenario import Scenario
-from rfggd_cli.errors import RfggdError
 from rfggd_cli.qp import kkt
 
 
@@ -64,10 +63,6 @@ def rollout_jacobians(
     change the derivatives.
     """
     ctrl, dt = scenario.controller, scenario.dt
-    if ctrl.norm_bounds:
-        raise RfggdError(
-            "rollout sensitivities of a controller with norm bounds (an SOCP) are not built yet"
-        )
     dyn = scenario.dynamics if dynamics is None else dynamics
     T = int(roll.time_to_infeasibility[b])
     fails = T < roll.steps
@@ -90,7 +85,12 @@ def rollout_jacobians(
     if T > 0:
         z = roll.z[:T, b]
         P = np.broadcast_to(ctrl.P(), (T, ctrl.n_z, ctrl.n_z))
-        S = kkt.jvp(P, roll.G[:T, b], z, roll.lam[:T, b], roll.active[:T, b], None, dq, dG, dh[:T])
+        if ctrl.norm_bounds:
+            S = _socp_sensitivities(ctrl, ts[:T], xs[:T], roll.G[:T, b], roll.C1[:T, b], dq, dG,
+                                    dh[:T])  # fmt: skip
+        else:
+            S = kkt.jvp(P, roll.G[:T, b], z, roll.lam[:T, b], roll.active[:T, b], None, dq, dG,
+                        dh[:T])  # fmt: skip
         M, N = S[:, :, :n_x], S[:, :, n_x:]
         us = z[:, :n_u]
 
@@ -130,3 +130,27 @@ def rollout_jacobians(
         dC1 = dh[T, :, :n_x] @ d_x[T] + dh[T, :, n_x:]
         dG_fail = dG_all[T, :, :, :n_x] @ d_x[T] + dG_all[T, :, :, n_x:]
     return RolloutJacobians(T, margins, d_margins, reward, d_reward, d_x, C1_fail, dC1, dG_fail)
+
+
+def _socp_sensitivities(
+    ctrl: Any, ts: np.ndarray, xs: np.ndarray, G: np.ndarray, h: np.ndarray, dq: np.ndarray,
+    dG: np.ndarray, dh: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """S_k = ∂z_k/∂(x, θ) (T, n_z, n_x + n_θ) of a controller with norm bounds: the steps' SOCPs
+    (rows G z ≤ h and the cones, whose data depend on neither x nor θ) solved again in one
+    batch for their slacks and duals, then differentiated by their conic KKT conditions."""
+    from rfggd_cli.socp import ConeDims
+    from rfggd_cli.socp.batch import solve_socp_batch
+    from rfggd_cli.socp.derivative import socp_jvp_batch
+
+    T, p, n_z = G.shape
+    A_c, b_c = ctrl.cone_rows(ts, xs)
+    A = np.concatenate([G, np.broadcast_to(A_c, (T, *A_c.shape))], 1)
+    b = np.concatenate([h, b_c], 1)
+    dims = ConeDims(p, ctrl.cone_sizes)
+    P = ctrl.P()
+    sol = solve_socp_batch(P, np.asarray(ctrl.q(ts, xs), dtype=float), A, b, dims)
+    cols = dq.shape[-1]
+    dA = np.concatenate([dG, np.zeros((T, A_c.shape[0], n_z, cols))], 1)
+    db = np.concatenate([dh, np.zeros((T, A_c.shape[0], cols))], 1)
+    return socp_jvp_batch(P, A, dims, sol.z, sol.s, sol.y, dq, dA, db)

@@ -1,6 +1,7 @@
 """Controllers with norm bounds on their inputs (``controller.input_norm_bounds``): SOCPs in the
 closed loop, against an independent cvxpy solve of every step, through the CLI, in sweeps and
-black-box comparisons, in a user's own loop; adaptation that differentiates says it cannot yet."""
+black-box comparisons, in a user's own loop; rollout sensitivities through the SOCPs against
+differences; RFGGD, whose Case 2 does not see cones yet, says it cannot run."""
 
 from __future__ import annotations
 
@@ -14,7 +15,6 @@ from rfggd_cli import Controller
 from rfggd_cli.cli import app
 from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config
-from rfggd_cli.errors import RfggdError
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.sensitivity import rollout_jacobians
 from rfggd_cli.socp import NormCone
@@ -112,10 +112,29 @@ def test_a_sweep_and_black_box_methods_run_on_the_socp(tmp_path):
     assert res.exit_code == 0, res.output
 
 
-def test_the_controller_in_a_users_loop_and_the_sensitivities_refusal(disc_run):
+def test_the_controller_in_a_users_loop(disc_run):
     sc, roll = disc_run
     ctrl = Controller.from_config(load_config(DI, DISC))
     u, _ = ctrl(0.0, sc.x0[:4])
     np.testing.assert_allclose(u, roll.z[0, 0, :2], atol=1e-12)
-    with pytest.raises(RfggdError, match="norm bounds"):
-        rollout_jacobians(sc, roll)
+
+
+def test_rollout_sensitivities_through_the_socp_against_differences(disc_run):
+    """∂x_k/∂θ, ∂e_k/∂θ and ∂R/∂θ of the first 200 steps (the disc active on some of them)
+    through the steps' conic KKT conditions, against central differences of fresh rollouts."""
+    sc, _ = disc_run
+    T, eps = 200, 1e-6
+    roll = rollout(sc, sc.theta0, T)
+    assert (np.linalg.norm(roll.z[:, 0, :2], axis=1) > 1.0 - 1e-6).sum() >= 5
+    jac = rollout_jacobians(sc, roll)
+    assert jac.T == T
+    for i in range(sc.theta0.size):
+        step = np.zeros(sc.theta0.size)
+        step[i] = eps
+        plus, minus = rollout(sc, sc.theta0 + step, T), rollout(sc, sc.theta0 - step, T)
+        fd_x = (plus.x[:, 0] - minus.x[:, 0]) / (2 * eps)
+        fd_e = (plus.margins[:, 0] - minus.margins[:, 0]) / (2 * eps)
+        fd_r = (plus.rewards[:, 0].sum() - minus.rewards[:, 0].sum()) / (2 * eps)
+        assert np.abs(jac.d_x[..., i] - fd_x).max() <= 1e-5 * (1 + np.abs(fd_x).max()), i
+        assert np.abs(jac.d_margins[..., i] - fd_e).max() <= 1e-5 * (1 + np.abs(fd_e).max()), i
+        assert abs(jac.d_reward[i] - fd_r) <= 1e-5 * (1 + abs(fd_r)), i

@@ -4,10 +4,14 @@ r"""A batch of SOCPs of one shape: the compiled interior point method, Clarabel 
 
 Each problem goes first through :mod:`rfggd_cli.socp._ipm` (numba; Mehrotra predictor-corrector
 and a Newton polish); an answer is kept when its relative KKT residual
-(:func:`rfggd_cli.socp.kkt.kkt_residual`) is at most 1e-7, so it is an optimum checked as
-Clarabel's are. Every other problem (infeasible ones among them: the interior point method has
-no certificate of infeasibility) is solved by :func:`rfggd_cli.socp.solve.solve_socp`, whose
-answer or certificate is checked in turn. ``path`` says which one answered.
+(:func:`rfggd_cli.socp.kkt.kkt_residual`) is at most 1e-12, after a few more Newton steps in
+NumPy (:func:`rfggd_cli.socp.solve.polish`) where the compiled polish stopped between 1e-12 and
+1e-7. Kept answers are optima to that accuracy, so that differences and derivatives of them are
+exact: a residual of 5e-8, which passes Clarabel's check, left z 1e-9 off on a step of the
+double integrator with a disc-bounded input, and a central difference 1e-3 off. Every other
+problem (infeasible ones among them: the interior point method has no certificate of
+infeasibility) is solved by :func:`rfggd_cli.socp.solve.solve_socp`, whose answer or
+certificate is checked in turn. ``path`` says which one answered.
 """
 
 from __future__ import annotations
@@ -19,9 +23,10 @@ import numpy as np
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.socp.cones import ConeDims
 from rfggd_cli.socp.problem import SOCP
-from rfggd_cli.socp.solve import _CHECK, SOCPSolution, solve_socp
+from rfggd_cli.socp.solve import _CHECK, SOCPSolution, polish, solve_socp
 
 COMPILED, CLARABEL = 0, 1
+TIGHT = 1e-12  # the compiled path's answers are kept at this residual (derivatives need them exact)
 
 
 @dataclass(frozen=True)
@@ -63,11 +68,17 @@ def solve_socp_batch(
     soc = np.asarray(dims.soc, dtype=np.int64)
     solve_batch(P, q, A, b, dims.nonneg, soc, z, s, y, residual, iterations)
     status = np.full(B, int(QPStatus.OPTIMAL), dtype=np.int8)
-    certified = residual <= _CHECK
+    certified = residual <= TIGHT
     path = np.full(B, COMPILED, dtype=np.int8)
+    kept = np.arange(dims.nonneg)
     for i in np.flatnonzero(~certified):
-        kept = np.arange(dims.nonneg)
-        one = solve_socp(SOCP(P[i], q[i], A[i], b[i], dims, kept, dims.nonneg))
+        prob = SOCP(P[i], q[i], A[i], b[i], dims, kept, dims.nonneg)
+        if np.isfinite(residual[i]) and residual[i] <= _CHECK:  # close: Newton from it
+            zi, si, yi, res = polish(prob, z[i], s[i], y[i], steps=6)
+            if res <= TIGHT:
+                z[i], s[i], y[i], residual[i], certified[i] = zi, si, yi, res, True
+                continue
+        one = solve_socp(prob)
         z[i], s[i], y[i] = one.z, one.s, one.y
         status[i], residual[i], certified[i] = int(one.status), one.residual, one.certified
         path[i] = CLARABEL

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfggd_cli.socp.cones import arrow
+from rfggd_cli.socp.cones import ConeDims, arrow
 from rfggd_cli.socp.kkt import kkt_matrix, solve_linear
 from rfggd_cli.socp.problem import SOCP
 from rfggd_cli.socp.solve import SOCPSolution
@@ -73,6 +73,40 @@ def socp_jvp(
     d = solve_linear(kkt_matrix(prob, sol.s, sol.y), rhs)
     dz, dy = d[:n], d[n:]
     return Tangent(dz, dbz - prob.A @ dz, dy)
+
+
+def socp_jvp_batch(
+    P: np.ndarray,
+    A: np.ndarray,
+    dims: ConeDims,
+    z: np.ndarray,
+    s: np.ndarray,
+    y: np.ndarray,
+    dq: np.ndarray,
+    dA: np.ndarray,
+    db: np.ndarray,
+) -> np.ndarray:
+    """dz of K problems of one shape along c tangents each, in one batched solve: P (n, n)
+    shared; A (K, m, n); z (K, n), s, y (K, m); dq (K, n, c), dA (K, m, n, c), db (K, m, c) →
+    dz (K, n, c). The same system as :func:`socp_jvp`; a singular M is solved by least squares."""
+    K, m, n = A.shape
+    c = dq.shape[-1]
+    M = np.zeros((K, n + m, n + m))
+    rhs = np.empty((K, n + m, c))
+    Ps = 0.5 * (P + P.T)
+    for k in range(K):
+        Ay = arrow(y[k], dims)
+        M[k, :n, :n] = Ps
+        M[k, :n, n:] = A[k].T
+        M[k, n:, :n] = -Ay @ A[k]
+        M[k, n:, n:] = arrow(s[k], dims)
+        rhs[k, :n] = -(dq[k] + np.einsum("mnc,m->nc", dA[k], y[k]))
+        rhs[k, n:] = -Ay @ (db[k] - np.einsum("mnc,n->mc", dA[k], z[k]))
+    try:
+        out = np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        out = np.stack([solve_linear(M[k], rhs[k]) for k in range(K)])
+    return out[:, :n]
 
 
 def socp_vjp(

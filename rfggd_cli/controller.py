@@ -345,7 +345,7 @@ class Controller:
             margins = dict.fromkeys(names, float("nan"))
             active, slacks = (), dict.fromkeys(slack_names, float("nan"))
             if status == QPStatus.INFEASIBLE and np.isfinite(G).all():
-                s, _, _ = minimum_slacks(G, h, self._n_u)
+                s, _, _ = minimum_slacks(G, h, self._n_u, self.scenario.controller.norm_bounds)
                 limiting = tuple(n for n, v in zip(names, s, strict=True) if v > 0)
                 min_slacks = {n: float(v) for n, v in zip(names, s, strict=True) if v > 0}
         params = dict(zip(param_names, theta.tolist(), strict=True))

@@ -1,7 +1,8 @@
 """Controllers with norm bounds on their inputs (``controller.input_norm_bounds``): SOCPs in the
 closed loop, against an independent cvxpy solve of every step, through the CLI, in sweeps and
 black-box comparisons, in a user's own loop; rollout sensitivities through the SOCPs against
-differences; RFGGD, whose Case 2 does not see cones yet, says it cannot run."""
+differences; RFGGD's Case 2 with the cones in the minimum-slack problem, and RFGGD making an
+infeasible start feasible."""
 
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ import pytest
 from typer.testing import CliRunner
 
 from rfggd_cli import Controller
+from rfggd_cli.adapt.assess import assess_theta, differentiate
 from rfggd_cli.cli import app
 from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config
+from rfggd_cli.experiment import run_experiment
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.sensitivity import rollout_jacobians
 from rfggd_cli.socp import NormCone
@@ -78,9 +81,6 @@ def test_validate_prints_the_cone_and_run_writes_the_run(tmp_path):
 @pytest.mark.parametrize(
     ("sets", "line"),
     [
-        (DISC[:2], "error: adaptation.method: rfggd differentiates the closed loop, which a "
-                   "controller with controller.input_norm_bounds (an SOCP) does not support "
-                   "yet; use a black-box method (constant, grid, random, cmaes, optuna) or none"),
         (["controller.input_norm_bounds=[{inputs: [ax, az], max: 1}]", "adaptation.method=none"],
          "error: controller.input_norm_bounds.0.inputs: az is not an input of scenario system "
          "(expected ax, ay)"),
@@ -138,3 +138,33 @@ def test_rollout_sensitivities_through_the_socp_against_differences(disc_run):
         assert np.abs(jac.d_x[..., i] - fd_x).max() <= 1e-5 * (1 + np.abs(fd_x).max()), i
         assert np.abs(jac.d_margins[..., i] - fd_e).max() <= 1e-5 * (1 + np.abs(fd_e).max()), i
         assert abs(jac.d_reward[i] - fd_r) <= 1e-5 * (1 + abs(fd_r)), i
+
+
+START = ["controller.params.p1=10", "controller.params.p2=3"]  # infeasible at step 120
+
+
+def test_the_case2_direction_with_the_disc_is_minus_the_gradient_of_the_infeasibility():
+    """I = ½(Σ s_j² + t²) with the disc's slack t; c = −∇θI by the envelope theorem, against
+    central differences of I at the failing step 120 (which does not move)."""
+    sc = build_scenario(load_config(DI, [*DISC, *START]))
+    a = differentiate(sc, assess_theta(sc, sc.theta0, 500))
+    assert a.T == 120 and a.limiting == ("cbf_obstacle",) and a.infeasibility > 0
+    eps = 1e-5
+    for i in range(sc.theta0.size):
+        step = np.zeros(sc.theta0.size)
+        step[i] = eps
+        plus, minus = (
+            assess_theta(sc, sc.theta0 + step, 500),
+            assess_theta(sc, sc.theta0 - step, 500),
+        )
+        assert plus.T == minus.T == 120
+        fd = -(plus.infeasibility - minus.infeasibility) / (2 * eps)
+        assert abs(a.direction[i] - fd) <= 2e-3 * np.abs(a.direction).max(), (i, fd)
+
+
+def test_rfggd_makes_the_disc_bounded_double_integrator_feasible():
+    """From (p1, p2) = (10, 3), infeasible at step 120: the local method alone climbs to the
+    corner p = 1/Δt (149 steps); with 16 global starts RFGGD reaches all 500 steps."""
+    cfg = load_config(DI, [*DISC[:2], *START, "adaptation.method=rfggd", "adaptation.starts=16"])
+    result = run_experiment(cfg)
+    assert result.metrics["time_to_infeasibility"] == 500 and result.metrics["feasible"]

@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -127,8 +128,8 @@ def assess_rollout(scenario: Scenario, roll: Rollout, steps: int) -> list[Assess
             sl = np.zeros(C1.shape[0])  # a fault, not an infeasible QP: no direction, worst score
             out.append(Assessment(roll, T, 2, math.inf, reward, sl, b=b))
             continue
-        sl, w, z = minimum_slacks(G, C1, n_u)
-        score = 0.5 * float(sl @ sl) if np.isfinite(sl).all() else math.inf
+        sl, w, z, cone_part = slacks_and_cones(G, C1, n_u, scenario.controller.norm_bounds)
+        score = 0.5 * float(sl @ sl + cone_part) if np.isfinite(sl).all() else math.inf
         limiting = tuple(n for n, s in zip(names, sl, strict=True) if s > 0)
         out.append(
             Assessment(roll, T, 2, score, reward, np.nan_to_num(sl), z, limiting,
@@ -138,10 +139,19 @@ def assess_rollout(scenario: Scenario, roll: Rollout, steps: int) -> list[Assess
 
 
 def minimum_slacks(
-    G: np.ndarray, C1: np.ndarray, n_u: int
+    G: np.ndarray, C1: np.ndarray, n_u: int, norm_bounds: tuple = ()
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Slacks s (p,) of the row-normalised minimum-slack problem, zero off L, the direction
-    weights w = s/‖G_j,u‖ (p,) and the minimiser z* (n_z,) (module docstring).
+    weights w = s/‖G_j,u‖ (p,) and the minimiser z* (n_z,) (module docstring)."""
+    slacks, weights, z, _ = slacks_and_cones(G, C1, n_u, norm_bounds)
+    return slacks, weights, z
+
+
+def slacks_and_cones(
+    G: np.ndarray, C1: np.ndarray, n_u: int, norm_bounds: tuple = ()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`minimum_slacks` and Σ t_j² of the norm bounds' cones (0 without them), so that
+    I = ½(Σ s_j² + Σ t_j²) is the value whose gradient the Case-2 direction is.
 
     A CLF row … − δ_j ≤ … is satisfiable by its own slack δ_j, which no other row uses, so CLF
     rows never limit (s_j = 0, δ*_j = the least value that satisfies them) and the problem is
@@ -152,7 +162,10 @@ def minimum_slacks(
     rows = ~clf_rows
     norms = np.linalg.norm(G[rows, :n_u], axis=1)
     norms = np.where(norms > 0, norms, 1.0)
-    diag = diagnose_arrays(G[rows, :n_u] / norms[:, None], C1[rows] / norms)
+    if norm_bounds:
+        diag = _cone_slacks(G[rows, :n_u] / norms[:, None], C1[rows] / norms, n_u, norm_bounds)
+    else:
+        diag = diagnose_arrays(G[rows, :n_u] / norms[:, None], C1[rows] / norms)
     slacks = np.zeros(C1.shape[0])
     weights = np.zeros(C1.shape[0])
     slacks[rows] = np.where(diag.limiting, diag.slacks, 0.0)
@@ -163,7 +176,20 @@ def minimum_slacks(
     for j in np.flatnonzero(clf_rows):  # δ_i = the least value that satisfies row j
         col = n_u + int(np.flatnonzero(G[j, n_u:])[0])
         z[col] = max(z[col], (G[j, :n_u] @ u - C1[j]) / -G[j, col])
-    return slacks, weights, z
+    cone_part = float(np.sum(diag.cone_slacks**2)) if norm_bounds else 0.0
+    return slacks, weights, z, cone_part
+
+
+def _cone_slacks(G: np.ndarray, C1: np.ndarray, n_u: int, norm_bounds: tuple) -> Any:
+    """The same minimum-slack problem with the controller's norm bounds ‖u_I‖ ≤ c_I as cones,
+    relaxed too (:func:`rfggd_cli.socp.diagnose.diagnose_socp`); a cone's c_I depends on neither
+    x nor θ, so, like a constant bound row, its slack adds no term to the direction."""
+    from rfggd_cli.socp import NormCone
+    from rfggd_cli.socp.diagnose import diagnose_socp
+
+    cones = [NormCone(np.eye(n_u)[list(nb.indices)], np.zeros(len(nb.indices)), np.zeros(n_u),
+                      float(nb.value)) for nb in norm_bounds]  # fmt: skip
+    return diagnose_socp(G, C1, cones)
 
 
 def limiting_at_failure(scenario: Scenario, roll: Rollout, b: int = 0) -> tuple[str, ...]:
@@ -175,7 +201,7 @@ def limiting_at_failure(scenario: Scenario, roll: Rollout, b: int = 0) -> tuple[
     G, C1 = roll.G[T, b], roll.C1[T, b]
     if not (np.isfinite(G).all() and not np.isnan(C1).any()):
         return ()
-    slacks, _, _ = minimum_slacks(G, C1, scenario.dynamics.n_u)
+    slacks, _, _ = minimum_slacks(G, C1, scenario.dynamics.n_u, scenario.controller.norm_bounds)
     return tuple(n for n, s in zip(scenario.controller.row_names, slacks, strict=True) if s > 0)
 
 
@@ -259,4 +285,5 @@ __all__ = [
     "limiting_at_failure",
     "minimum_slacks",
     "objective",
+    "slacks_and_cones",
 ]

@@ -307,12 +307,6 @@ def _resolve(config: ExperimentConfig) -> list[str]:
             f"adaptation.variant: {a.variant} contradicts method {a.method} (which is "
             f"variant {fixed}); give one of them"
         ]
-    if config.controller.input_norm_bounds and a.uses_rfggd():
-        return [
-            f"adaptation.method: {a.method} differentiates the closed loop, which a controller "
-            "with controller.input_norm_bounds (an SOCP) does not support yet; use a black-box "
-            "method (constant, grid, random, cmaes, optuna) or none"
-        ]
     if a.mode == "online" and not a.is_constant() and not a.uses_rfggd():
         return [
             f"adaptation.method: {a.method} runs offline only (online adaptation is RFGGD's); "

@@ -137,7 +137,7 @@ def bench_qp150(rows):
     import scipy.sparse as sp
 
     from rfggd_cli.qp.batch import solve_arrays
-    from rfggd_cli.qp.reference import _settings
+    from rfggd_cli.qp.reference import clarabel_settings as _settings
 
     P, q, G, h, A, b = dense_qp()
 

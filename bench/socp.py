@@ -38,9 +38,9 @@ def bench_socp(rows: list[tuple]) -> None:
     import torch
     from cvxpylayers.torch import CvxpyLayer
 
+    from rfggd_cli.qp.reference import clarabel_settings
     from rfggd_cli.socp import socp_from_rows, socp_vjp, solve_socp
     from rfggd_cli.socp.batch import solve_socp_batch
-    from rfggd_cli.socp.solve import _settings
 
     P, q, G, h, cone = _problem()
     w = np.array([1.0, -0.5, 0.2])
@@ -59,7 +59,7 @@ def bench_socp(rows: list[tuple]) -> None:
     def clarabel_alone():
         Ps = sp.csc_matrix(np.triu(P))
         s = clarabel.DefaultSolver(Ps, prob.q.copy(), sp.csc_matrix(prob.A), prob.b.copy(),
-                                   prob.dims.clarabel(), _settings())  # fmt: skip
+                                   prob.dims.clarabel(), clarabel_settings())  # fmt: skip
         return s.solve()
 
     z = cp.Variable(3)

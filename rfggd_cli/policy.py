@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +68,20 @@ def evaluate_policy(
     return PolicyStep(G, h, f, g, z, lam, status, active)
 
 
+def conic_standard_form(
+    controller: CBFCLFQP, t: Any, x: np.ndarray, G: np.ndarray, h: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, Any]:
+    """A (B, p + m_c, n_z), b (B, p + m_c) and the ``ConeDims`` of the SOCP whose rows are
+    G z ≤ h (B, p, n_z), (B, p) and whose cones are the controller's norm bounds at (t, x)."""
+    from rfggd_cli.socp import ConeDims
+
+    B, p = h.shape
+    A_c, b_c = controller.cone_rows(t, x)
+    A = np.concatenate([G, np.broadcast_to(A_c, (B, *A_c.shape))], 1)
+    b = np.concatenate([h, b_c], 1)
+    return A, b, ConeDims(p, controller.cone_sizes)
+
+
 def solve_conic(
     controller: CBFCLFQP, t: float, x: np.ndarray, P: np.ndarray, q: np.ndarray,
     G: np.ndarray, h: np.ndarray,
@@ -80,10 +95,8 @@ def solve_conic(
     from rfggd_cli.socp.batch import solve_socp_batch
 
     B, p = h.shape
-    A_c, b_c = controller.cone_rows(t, x)
-    A = np.concatenate([G, np.broadcast_to(A_c, (B, *A_c.shape))], 1)
-    b = np.concatenate([h, b_c], 1)
-    dims = ConeDims(p, controller.cone_sizes)
+    A, b, dims = conic_standard_form(controller, t, x, G, h)
+    m_c = A.shape[1] - p
     regular = np.isfinite(h).all(1)
     out = solve_socp_batch(P, q[regular], A[regular], b[regular], dims)
     z, y, s = np.full((B, G.shape[2]), np.nan), np.zeros((B, b.shape[1])), np.zeros_like(b)
@@ -91,7 +104,7 @@ def solve_conic(
     z[regular], y[regular], s[regular], status[regular] = out.z, out.y, out.s, out.status
     for i in np.flatnonzero(~regular):
         keep = np.flatnonzero(h[i] != np.inf)
-        rows = np.concatenate([keep, p + np.arange(A_c.shape[0])])
+        rows = np.concatenate([keep, p + np.arange(m_c)])
         one = solve_socp(SOCP(P, q[i], A[i, rows], b[i, rows], ConeDims(keep.size, dims.soc),
                               keep, p))  # fmt: skip
         if (h[i] == -np.inf).any():
@@ -105,4 +118,4 @@ def solve_conic(
     return z, lam, status, active
 
 
-__all__ = ["PolicyStep", "evaluate_policy", "solve_conic"]
+__all__ = ["PolicyStep", "conic_standard_form", "evaluate_policy", "solve_conic"]

@@ -139,18 +139,16 @@ def _socp_sensitivities(
     """S_k = ∂z_k/∂(x, θ) (T, n_z, n_x + n_θ) of a controller with norm bounds: the steps' SOCPs
     (rows G z ≤ h and the cones, whose data depend on neither x nor θ) solved again in one
     batch for their slacks and duals, then differentiated by their conic KKT conditions."""
-    from rfggd_cli.socp import ConeDims
+    from rfggd_cli.policy import conic_standard_form
     from rfggd_cli.socp.batch import solve_socp_batch
     from rfggd_cli.socp.derivative import socp_jvp_batch
 
     T, p, n_z = G.shape
-    A_c, b_c = ctrl.cone_rows(ts, xs)
-    A = np.concatenate([G, np.broadcast_to(A_c, (T, *A_c.shape))], 1)
-    b = np.concatenate([h, b_c], 1)
-    dims = ConeDims(p, ctrl.cone_sizes)
+    A, b, dims = conic_standard_form(ctrl, ts, xs, G, h)
+    m_c = A.shape[1] - p
     P = ctrl.P()
     sol = solve_socp_batch(P, np.asarray(ctrl.q(ts, xs), dtype=float), A, b, dims)
     cols = dq.shape[-1]
-    dA = np.concatenate([dG, np.zeros((T, A_c.shape[0], n_z, cols))], 1)
-    db = np.concatenate([dh, np.zeros((T, A_c.shape[0], cols))], 1)
+    dA = np.concatenate([dG, np.zeros((T, m_c, n_z, cols))], 1)
+    db = np.concatenate([dh, np.zeros((T, m_c, cols))], 1)
     return socp_jvp_batch(P, A, dims, sol.z, sol.s, sol.y, dq, dA, db)

@@ -23,7 +23,8 @@ from rfggd_cli.qp.status import QPStatus
 _TOL = 1e-10
 
 
-def _settings() -> clarabel.DefaultSettings:
+def clarabel_settings() -> clarabel.DefaultSettings:
+    """Clarabel's settings for every reference solve (QPs here, SOCPs in rfggd_cli.socp)."""
     s = clarabel.DefaultSettings()
     s.verbose = False
     s.tol_gap_abs = _TOL
@@ -72,7 +73,7 @@ def solve_one_clarabel(
     if keep.size:
         cones.append(clarabel.NonnegativeConeT(keep.size))
     rhs = np.concatenate([b, hk])
-    solver = clarabel.DefaultSolver(Ps, q.copy(), M, rhs, cones, _settings())
+    solver = clarabel.DefaultSolver(Ps, q.copy(), M, rhs, cones, clarabel_settings())
     sol = solver.solve()
     S = clarabel.SolverStatus
     st = sol.status

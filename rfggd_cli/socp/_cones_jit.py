@@ -4,7 +4,6 @@ numba, float64, one problem per call; a cone is given by ``m0`` (the R₊ rows, 
 ``soc`` (int64 array of the second-order cones' sizes, in order).
 
 * ``jordan(x, y, m0, soc, out)``: out = x ∘ y (elementwise on R₊, (xᵀy, x₀ȳ + y₀x̄) per cone);
-* ``arrow_times(x, V, m0, soc, out)``: out = Arw(x) V for a matrix V (m, c);
 * ``identity(m0, soc, e)``: the identity e of the Jordan algebra (1 on R₊, (1, 0, …) per cone);
 * ``max_step(x, d, m0, soc)``: the largest α ≥ 0 with x + α d ∈ K for x in the interior (+∞ if
   every α is). On a cone, f(α) = (x₀ + αd₀)² − ‖x̄ + αd̄‖² = aα² + 2bα + c with c > 0, and the
@@ -30,24 +29,6 @@ def jordan(x, y, m0, soc, out):
         out[a] = dot
         for i in range(a + 1, a + k):
             out[i] = x[a] * y[i] + y[a] * x[i]
-        a += k
-
-
-@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
-def arrow_times(x, V, m0, soc, out):
-    c = V.shape[1]
-    for j in range(m0):
-        for col in range(c):
-            out[j, col] = x[j] * V[j, col]
-    a = m0
-    for k in soc:
-        for col in range(c):
-            dot = 0.0
-            for i in range(a, a + k):
-                dot += x[i] * V[i, col]
-            out[a, col] = dot
-            for i in range(a + 1, a + k):
-                out[i, col] = x[i] * V[a, col] + x[a] * V[i, col]
         a += k
 
 

@@ -220,14 +220,13 @@ def _polish(P, q, A, b, m0, soc, z, s, y, wk, steps):
     for _ in range(steps):
         if best <= 1e-15:
             break
-        for r in range(m):  # s = b − A z exactly, so r_p = 0
+        for r in range(m):  # s = b − A z exactly
             acc = b[r]
             for j in range(n):
                 acc -= A[r, j] * z[j]
             st[r] = acc
-            rp[r] = 0.0
         _residuals(P, q, A, b, z, st, y, rd, rp)
-        for r in range(m):
+        for r in range(m):  # r_p = 0 up to rounding: the Newton step on F(z, y) takes it so
             rp[r] = 0.0
         _newton_matrix(P, A, st, y, m0, soc, M)
         jordan(st, y, m0, soc, comp)

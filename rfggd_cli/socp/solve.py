@@ -2,7 +2,8 @@ r"""One second-order-cone program solved by Clarabel, its answer checked.
 
     min ½zᵀPz + qᵀz   s.t.   A z + s = b,   s ∈ K   (:class:`~rfggd_cli.socp.problem.SOCP`)
 
-Tolerances are tightened (1e-10), as for the QP layer's reference backend. What comes back is
+Tolerances are tightened (1e-10): the QP layer's reference settings
+(:func:`rfggd_cli.qp.reference.clarabel_settings`). What comes back is
 checked rather than trusted: an optimal answer by its KKT residuals (stationarity
 Pz + q + Aᵀy = 0, primal A z + s = b, s, y ∈ K, complementarity s ∘ y = 0), an infeasible one by
 its Farkas certificate: y ∈ K with Aᵀy = 0 and bᵀy < 0 (then no z has b − A z ∈ K, since
@@ -17,26 +18,13 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
+from rfggd_cli.qp.reference import clarabel_settings
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.socp.cones import violation
 from rfggd_cli.socp.kkt import kkt_equations, kkt_matrix, kkt_residual, solve_linear
 from rfggd_cli.socp.problem import SOCP
 
-_TOL = 1e-10
 _CHECK = 1e-7  # relative residual an answer must meet to be reported as it is
-
-
-def _settings() -> clarabel.DefaultSettings:
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    s.tol_gap_abs = _TOL
-    s.tol_gap_rel = _TOL
-    s.tol_feas = _TOL
-    s.tol_ktratio = 1e-8
-    s.tol_infeas_abs = _TOL
-    s.tol_infeas_rel = _TOL
-    s.max_iter = 400
-    return s
 
 
 @dataclass(frozen=True)
@@ -74,7 +62,12 @@ def solve_socp(prob: SOCP) -> SOCPSolution:
         return _failed(n, m, "nonfinite")
     P = _dense_csc(np.triu(0.5 * (prob.P + prob.P.T)))
     solver = clarabel.DefaultSolver(
-        P, prob.q.copy(), _dense_csc(prob.A), prob.b.copy(), prob.dims.clarabel(), _settings()
+        P,
+        prob.q.copy(),
+        _dense_csc(prob.A),
+        prob.b.copy(),
+        prob.dims.clarabel(),
+        clarabel_settings(),
     )
     sol = solver.solve()
     S, st = clarabel.SolverStatus, sol.status

@@ -55,9 +55,15 @@ reproduce: $(STAMP)
 	$(BIN)/rfggd sweep configs/double_integrator.yaml --out results/double_integrator_sweep --overwrite
 	$(BIN)/rfggd run configs/double_integrator.yaml --set controller.params.p1=10 \
 		--set controller.params.p2=3 --out results/double_integrator_run --overwrite
+	$(BIN)/rfggd run configs/double_integrator_disc.yaml --out results/double_integrator_disc_run \
+		--overwrite
+	$(BIN)/rfggd sweep configs/double_integrator_disc.yaml \
+		--out results/double_integrator_disc_sweep --overwrite
+	$(BIN)/rfggd run configs/acc_robust.yaml --out results/acc_robust_run --overwrite
 	$(BIN)/python -m bench.reproduce
 	$(BIN)/python -m bench.actuators
 	$(BIN)/python -m bench.robustness
+	$(BIN)/python -m bench.robust_cone
 	$(BIN)/python -m bench.methods
 
 clean:

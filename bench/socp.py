@@ -13,6 +13,8 @@ one batch, against the Clarabel path per problem.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from bench.timing import _median_time
@@ -95,6 +97,42 @@ def bench_socp(rows: list[tuple]) -> None:
         f"{t_path * 1e3:.3f} ms",
     ))  # fmt: skip
     _batch_row(rows, prob, solve_socp_batch, solve_socp)
+    _sweep_rows(rows)
+
+
+SWEEP = "sweep.axes={p1: {start: 0.1, stop: 10.0, num: 12, scale: log}, " \
+        "p2: {start: 0.1, stop: 10.0, num: 12, scale: log}}"  # fmt: skip
+
+
+def _sweep_rows(rows) -> None:
+    """A conic sweep's time per cell against the QP sweep's: the same 12 × 12 (p1, p2) grid of
+    500-step rollouts (k = 1), the double integrator past two obstacles with ‖a‖ ≤ 1 (an SOCP
+    per step, configs/double_integrator_disc.yaml) against the one-obstacle box version (a QP,
+    configs/double_integrator.yaml) and against the disc config with its box instead of the
+    disc (a QP with the same two obstacles); cells evaluated in this process."""
+    from rfggd_cli.config import load_config
+    from rfggd_cli.grid import evaluate_cells
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    box = ["controller.input_norm_bounds=null",
+           "controller.input_bounds={ax: [-1.0, 1.0], ay: [-1.0, 1.0]}"]  # fmt: skip
+    cases = [("double_integrator_disc.yaml", []), ("double_integrator_disc.yaml", box),
+             ("double_integrator.yaml", [])]  # fmt: skip
+    times = []
+    for name, sets in cases:
+        cfg = load_config(root / name, [SWEEP, "controller.params.k=1", *sets])
+        cells = range(cfg.sweep.n_cells())
+        evaluate_cells(cfg, range(2))  # compiled kernels and the system once, outside the time
+        times.append(_median_time(lambda cfg=cfg, cells=cells: evaluate_cells(cfg, cells), 3)
+                     / len(cells))  # fmt: skip
+    rows.append((
+        "SOCP sweep, 144 cells x 500 steps, two obstacles + disc, per cell",
+        times[0],
+        "",
+        f"QP sweep, the same with a box: {times[1] * 1e3:.2f} ms per cell "
+        f"({times[0] / times[1]:.1f}x); one obstacle + box {times[2] * 1e3:.2f} ms "
+        f"({times[0] / times[2]:.1f}x)",
+    ))  # fmt: skip
 
 
 def _batch_row(rows, prob, solve_socp_batch, solve_socp) -> None:

@@ -13,7 +13,8 @@ The decision vector of the QP is z = (u, δ) with one slack δ_j per CLF; ``u`` 
 n_u entries, ``info.clf_slacks`` the rest. Margins are e = h_G − G z* ≥ 0, one per row
 (``row_names``); ``active`` the rows with e = 0 in the solver's active set. For an infeasible
 QP, ``info.limiting`` names the rows of the minimum-slack relaxation that must be relaxed and
-``info.min_slacks`` by how much (paper §V-B, Case 2; :func:`rfggd_cli.adapt.assess.minimum_slacks`).
+``info.min_slacks`` by how much (paper §V-B, Case 2; :func:`rfggd_cli.adapt.assess.minimum_slacks`);
+a conic controller's norm bounds that must be widened are named there too (``norm_ax_ay``).
 
 Signals (``system.signals`` of an expression system) are the last entries of the scenario's
 state vector; a caller passes their values per call (``signals={"u_nom": 0.3}``) and ``x``
@@ -30,7 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rfggd_cli.adapt.assess import minimum_slacks
+from rfggd_cli.adapt.assess import named_slacks, slacks_and_cones
+from rfggd_cli.adapt.cone_slacks import step_cones
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.errors import ConfigError, ControllerInputError, suggest
 from rfggd_cli.policy import PolicyStep, evaluate_policy
@@ -214,7 +216,7 @@ class Controller:
         theta = self._theta_for(params)
         step = evaluate_policy(self.scenario.controller, float(t), X, theta[None], P=self._P,
                                backend=self.backend)  # fmt: skip
-        return step.z[0, : self.n_u].copy(), self._info(step, 0, theta)
+        return step.z[0, : self.n_u].copy(), self._info(step, 0, theta, float(t), X[0])
 
     def _fast_step(self) -> Any:
         """The generated one-state step of an expression system (False where none applies or
@@ -242,7 +244,8 @@ class Controller:
         theta = np.broadcast_to(theta, (B, self.theta.size)).copy()
         step = evaluate_policy(self.scenario.controller, float(t), states, theta, P=self._P,
                                backend=self.backend)  # fmt: skip
-        return step.z[:, : self.n_u].copy(), [self._info(step, b, theta[b]) for b in range(B)]
+        infos = [self._info(step, b, theta[b], float(t), states[b]) for b in range(B)]
+        return step.z[:, : self.n_u].copy(), infos
 
     def rows(
         self,
@@ -324,14 +327,17 @@ class Controller:
                 for s in self.signal_names]  # fmt: skip
         return np.concatenate([X, np.stack(cols, -1)], axis=1)
 
-    def _info(self, step: PolicyStep, b: int, theta: np.ndarray) -> StepInfo:
+    def _info(self, step: PolicyStep, b: int, theta: np.ndarray, t: float,
+              x: np.ndarray) -> StepInfo:  # fmt: skip
         return self._info_of(int(step.status[b]), step.G[b], step.h[b], step.z[b],
-                             step.active[b], theta)  # fmt: skip
+                             step.active[b], theta, (t, x))  # fmt: skip
 
     def _info_of(self, code: int, G: np.ndarray, h: np.ndarray, z: np.ndarray,
-                 act: np.ndarray, theta: np.ndarray) -> StepInfo:  # fmt: skip
+                 act: np.ndarray, theta: np.ndarray,
+                 at: tuple[float, np.ndarray] | None = None) -> StepInfo:  # fmt: skip
         """StepInfo of one QP: its status code, rows G (p, n_z) and h (p,), solution z (n_z,),
-        active set (p,) and θ (n_θ,)."""
+        active set (p,) and θ (n_θ,); ``at``: (t, x) of the step (a conic controller's cones
+        there enter the minimum-slack problem)."""
         status = _STATUS[code]
         names, slack_names, param_names = self._names
         limiting: tuple[str, ...] = ()
@@ -345,9 +351,11 @@ class Controller:
             margins = dict.fromkeys(names, float("nan"))
             active, slacks = (), dict.fromkeys(slack_names, float("nan"))
             if status == QPStatus.INFEASIBLE and np.isfinite(G).all():
-                s, _, _ = minimum_slacks(G, h, self._n_u, self.scenario.controller.norm_bounds)
-                limiting = tuple(n for n, v in zip(names, s, strict=True) if v > 0)
-                min_slacks = {n: float(v) for n, v in zip(names, s, strict=True) if v > 0}
+                ctrl = self.scenario.controller
+                cones = step_cones(ctrl, *at) if at is not None else None
+                s, _, _, t_I = slacks_and_cones(G, h, self._n_u, cones)
+                min_slacks = named_slacks(ctrl, s, t_I)
+                limiting = tuple(min_slacks)
         params = dict(zip(param_names, theta.tolist(), strict=True))
         return StepInfo(status, margins, active, slacks, limiting, min_slacks, params)
 

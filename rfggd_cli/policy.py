@@ -61,7 +61,7 @@ def evaluate_policy(
     quadratic cost when the caller holds it already (it is the same matrix every step)."""
     G, h, f, g = controller.step_data(t, x, theta)
     P = controller.P() if P is None else P
-    if controller.norm_bounds:
+    if controller.conic:
         z, lam, status, active = solve_conic(controller, t, x, P, controller.q(t, x), G, h)
     else:
         z, lam, status, active = solve_arrays(P, controller.q(t, x), G, h, backend=backend)
@@ -71,51 +71,75 @@ def evaluate_policy(
 def conic_standard_form(
     controller: CBFCLFQP, t: Any, x: np.ndarray, G: np.ndarray, h: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, Any]:
-    """A (B, p + m_c, n_z), b (B, p + m_c) and the ``ConeDims`` of the SOCP whose rows are
-    G z ≤ h (B, p, n_z), (B, p) and whose cones are the controller's norm bounds at (t, x)."""
+    """A (B, p_l + m_c, n_z), b (B, p_l + m_c) and the ``ConeDims`` of the SOCP whose linear
+    rows are the controller's :attr:`~CBFCLFQP.linear_rows` of G z ≤ h (B, p, n_z), (B, p) and
+    whose cones are its norm bounds and robust rows at (t, x) (:meth:`CBFCLFQP.cone_blocks`)."""
     from rfggd_cli.socp import ConeDims
 
-    B, p = h.shape
-    A_c, b_c = controller.cone_rows(t, x)
-    A = np.concatenate([G, np.broadcast_to(A_c, (B, *A_c.shape))], 1)
-    b = np.concatenate([h, b_c], 1)
-    return A, b, ConeDims(p, controller.cone_sizes)
+    lin = controller.linear_rows
+    A_c, b_c = controller.cone_blocks(t, x, G, h)
+    A = np.concatenate([G[:, lin], A_c], 1)
+    b = np.concatenate([h[:, lin], b_c], 1)
+    return A, b, ConeDims(lin.size, controller.cone_sizes)
+
+
+def row_entries(controller: CBFCLFQP, v: np.ndarray) -> np.ndarray:
+    """The entries (B, p) of the rows of G from a vector v (B, p_l + m_c) of the standard form
+    of :func:`conic_standard_form` (slacks s or duals y): a linear row's own entry, a robust
+    row's the first entry of its cone (its margin h_j − G_j z, or its multiplier)."""
+    lin = controller.linear_rows
+    out = np.zeros((v.shape[0], controller.n_rows), dtype=v.dtype)
+    out[:, lin] = v[:, : lin.size]
+    first = lin.size + sum(len(nb.indices) + 1 for nb in controller.norm_bounds)
+    for k, rr in enumerate(controller.robust):
+        out[:, rr.row] = v[:, first + k * (controller.n_u + 2)]
+    return out
 
 
 def solve_conic(
     controller: CBFCLFQP, t: float, x: np.ndarray, P: np.ndarray, q: np.ndarray,
     G: np.ndarray, h: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """π at a controller with norm bounds: the SOCP of rows G z ≤ h and the cones of
-    :meth:`CBFCLFQP.cone_rows`, by :func:`rfggd_cli.socp.batch.solve_socp_batch` (a problem
+    """π at a conic controller (norm bounds or robust rows): the SOCP of
+    :func:`conic_standard_form`, by :func:`rfggd_cli.socp.batch.solve_socp_batch` (a problem
     with a row h = ±∞ by Clarabel, rows h = +∞ dropped; h = −∞ is infeasible). Returns z (NaN
-    where not optimal), λ of the rows, the status codes and the active rows (s_j ≤ 1e-9 (1 + |h_j|)
-    with λ_j > 0), as :func:`~rfggd_cli.qp.batch.solve_arrays` does."""
+    where not optimal), λ of the rows (a robust row's: its cone's first dual entry), the status
+    codes and the active rows (s_j ≤ 1e-9 (1 + |h_j|) with λ_j > 0, s_j − σ_j‖(1, u)‖ for a
+    robust row), as :func:`~rfggd_cli.qp.batch.solve_arrays` does."""
     from rfggd_cli.socp import SOCP, ConeDims, solve_socp
     from rfggd_cli.socp.batch import solve_socp_batch
 
-    B, p = h.shape
+    B = h.shape[0]
     A, b, dims = conic_standard_form(controller, t, x, G, h)
-    m_c = A.shape[1] - p
-    regular = np.isfinite(h).all(1)
+    p_l = dims.nonneg
+    regular = np.isfinite(b).all(1)
     out = solve_socp_batch(P, q[regular], A[regular], b[regular], dims)
-    z, y, s = np.full((B, G.shape[2]), np.nan), np.zeros((B, b.shape[1])), np.zeros_like(b)
+    z, y, s = np.full((B, G.shape[2]), np.nan), np.zeros_like(b), np.zeros_like(b)
     status = np.empty(B, dtype=np.int8)
     z[regular], y[regular], s[regular], status[regular] = out.z, out.y, out.s, out.status
     for i in np.flatnonzero(~regular):
-        keep = np.flatnonzero(h[i] != np.inf)
-        rows = np.concatenate([keep, p + np.arange(m_c)])
+        if not (np.isfinite(b[i, p_l:]).all() and np.isfinite(A[i, p_l:]).all()):
+            status[i] = QPStatus.FAILED  # a cone's data not finite: no problem to solve
+            continue
+        keep = np.flatnonzero(b[i, :p_l] != np.inf)
+        rows = np.concatenate([keep, p_l + np.arange(b.shape[1] - p_l)])
         one = solve_socp(SOCP(P, q[i], A[i, rows], b[i, rows], ConeDims(keep.size, dims.soc),
-                              keep, p))  # fmt: skip
-        if (h[i] == -np.inf).any():
+                              keep, p_l))  # fmt: skip
+        if (b[i] == -np.inf).any():
             one = dataclasses.replace(one, status=QPStatus.INFEASIBLE)
         z[i], status[i] = one.z, int(one.status)
         y[i, rows], s[i, rows] = one.y, one.s
     ok = status == QPStatus.OPTIMAL
     z[~ok] = np.nan
-    lam = np.where(ok[:, None], np.maximum(y[:, :p], 0.0), np.nan)
-    active = ok[:, None] & (lam > 0.0) & (s[:, :p] <= 1e-9 * (1.0 + np.abs(h)))
+    lam = np.where(ok[:, None], np.maximum(row_entries(controller, y), 0.0), np.nan)
+    gap = row_entries(controller, s)
+    if controller.robust:  # a robust row is active where its cone's slack is on the boundary
+        u1 = np.concatenate([np.ones((B, 1)), np.nan_to_num(z[:, : controller.n_u])], 1)
+        for rr in controller.robust:
+            sigma = np.abs(np.asarray(rr.value(t, x), dtype=float))
+            gap[:, rr.row] -= sigma * np.linalg.norm(u1, axis=1)
+    active = ok[:, None] & (lam > 0.0) & (gap <= 1e-9 * (1.0 + np.abs(h)))
     return z, lam, status, active
 
 
-__all__ = ["PolicyStep", "conic_standard_form", "evaluate_policy", "solve_conic"]
+__all__ = ["PolicyStep", "conic_standard_form", "evaluate_policy", "row_entries", "solve_conic"]

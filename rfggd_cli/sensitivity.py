@@ -76,21 +76,18 @@ def rollout_jacobians(
 
     def data(t, x, th_):
         G, h = ctrl.constraints(t, x, th_)
-        return ctrl.q(t, x), G, h
+        if not ctrl.conic:
+            return ctrl.q(t, x), G, h
+        return (ctrl.q(t, x), G, h, *ctrl.cone_blocks(t, x, G, h))
 
-    dq, dG_all, dh = jacobians(data, (ts, xs, th), (1, 2))  # columns: x then θ
+    dq, dG_all, dh, *d_cones = jacobians(data, (ts, xs, th), (1, 2))  # columns: x then θ
     dq, dG = dq[:T], dG_all[:T]
     d_x = np.zeros((T + 1, n_x, n_th))
     margins = roll.margins[:T, b]
     if T > 0:
         z = roll.z[:T, b]
-        P = np.broadcast_to(ctrl.P(), (T, ctrl.n_z, ctrl.n_z))
-        if ctrl.norm_bounds:
-            S = _socp_sensitivities(ctrl, ts[:T], xs[:T], roll.G[:T, b], roll.C1[:T, b], dq, dG,
-                                    dh[:T])  # fmt: skip
-        else:
-            S = kkt.jvp(P, roll.G[:T, b], z, roll.lam[:T, b], roll.active[:T, b], None, dq, dG,
-                        dh[:T])  # fmt: skip
+        S = _step_sensitivities(ctrl, roll, b, ts[:T], xs[:T], dq, dG, dh[:T],
+                                [d[:T] for d in d_cones])  # fmt: skip
         M, N = S[:, :, :n_x], S[:, :, n_x:]
         us = z[:, :n_u]
 
@@ -132,23 +129,38 @@ def rollout_jacobians(
     return RolloutJacobians(T, margins, d_margins, reward, d_reward, d_x, C1_fail, dC1, dG_fail)
 
 
+def _step_sensitivities(
+    ctrl: Any, roll: Any, b: int, ts: np.ndarray, xs: np.ndarray, dq: np.ndarray,
+    dG: np.ndarray, dh: np.ndarray, d_cones: list[np.ndarray],
+) -> np.ndarray:  # fmt: skip
+    """S_k = ∂z_k/∂(x, θ) (T, n_z, n_x + n_θ) of the T recorded steps of cell ``b``: the QP's
+    KKT sensitivities on its active set, or a conic controller's through its SOCPs (the cone
+    blocks' Jacobians ``d_cones``: dA_c (T, m_c, n_z, cols), db_c (T, m_c, cols))."""
+    T = ts.shape[0]
+    G, h = roll.G[:T, b], roll.C1[:T, b]
+    if ctrl.conic:
+        dA_c, db_c = d_cones
+        lin = ctrl.linear_rows
+        return _socp_sensitivities(ctrl, ts, xs, G, h, dq,
+                                   np.concatenate([dG[:, lin], dA_c], 1),
+                                   np.concatenate([dh[:, lin], db_c], 1))  # fmt: skip
+    P = np.broadcast_to(ctrl.P(), (T, ctrl.n_z, ctrl.n_z))
+    return kkt.jvp(P, G, roll.z[:T, b], roll.lam[:T, b], roll.active[:T, b], None, dq, dG, dh)
+
+
 def _socp_sensitivities(
     ctrl: Any, ts: np.ndarray, xs: np.ndarray, G: np.ndarray, h: np.ndarray, dq: np.ndarray,
-    dG: np.ndarray, dh: np.ndarray,
+    dA: np.ndarray, db: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
-    """S_k = ∂z_k/∂(x, θ) (T, n_z, n_x + n_θ) of a controller with norm bounds: the steps' SOCPs
-    (rows G z ≤ h and the cones, whose data depend on neither x nor θ) solved again in one
-    batch for their slacks and duals, then differentiated by their conic KKT conditions."""
+    """S_k = ∂z_k/∂(x, θ) (T, n_z, n_x + n_θ) of a conic controller: the steps' SOCPs (the
+    standard form of :func:`rfggd_cli.policy.conic_standard_form`, whose data A, b move with
+    (x, θ) as dA (T, m, n_z, cols), db (T, m, cols)) solved again in one batch for their slacks
+    and duals, then differentiated by their conic KKT conditions."""
     from rfggd_cli.policy import conic_standard_form
     from rfggd_cli.socp.batch import solve_socp_batch
     from rfggd_cli.socp.derivative import socp_jvp_batch
 
-    T, p, n_z = G.shape
     A, b, dims = conic_standard_form(ctrl, ts, xs, G, h)
-    m_c = A.shape[1] - p
     P = ctrl.P()
     sol = solve_socp_batch(P, np.asarray(ctrl.q(ts, xs), dtype=float), A, b, dims)
-    cols = dq.shape[-1]
-    dA = np.concatenate([dG, np.zeros((T, m_c, n_z, cols))], 1)
-    db = np.concatenate([dh, np.zeros((T, m_c, cols))], 1)
     return socp_jvp_batch(P, A, dims, sol.z, sol.s, sol.y, dq, dA, db)

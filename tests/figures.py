@@ -934,6 +934,13 @@ RUNS: dict[str, tuple[str, str, tuple[str, ...]]] = {
                      "adaptation.iterations=2", "--set", "adaptation.starts=0", "--set",
                      "adaptation.robust={samples: 2, iterations: 1, verify: 4, starts: 0}",
                      "--set", "uncertainty.samples=12")),
+    "di_disc_run": ("run", "double_integrator_disc.yaml", ("--set", "steps=200", "--set",
+                    "adaptation.iterations=2", "--set", "adaptation.starts=0", "--set",
+                    "sweep.axes.p1.num=3", "--set", "sweep.axes.p2.num=3")),
+    "acc_robust_run": ("run", "acc_robust.yaml", ("--set", "steps=320", "--set",
+                       "adaptation.iterations=2", "--set", "adaptation.starts=0", "--set",
+                       "sweep.axes.alpha.num=3", "--set", "sweep.axes.k.num=2", "--set",
+                       "uncertainty.samples=8")),
 }  # fmt: skip
 FIGURE_SUFFIXES = (".png", ".gif")
 

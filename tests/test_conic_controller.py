@@ -88,7 +88,8 @@ def test_validate_prints_the_cone_and_run_writes_the_run(tmp_path):
          "error: controller.input_norm_bounds.0.inputs: expected distinct inputs, got "
          "['ax', 'ax']"),
         (["controller.input_norm_bounds=[{inputs: [ax], max: 0}]"],
-         "error: controller.input_norm_bounds.0.max: must be > 0, got integer 0"),
+         "error: controller.input_norm_bounds.0.max: expected a number > 0 or an expression, "
+         "got 0"),
     ],
 )  # fmt: skip
 def test_bad_norm_bounds_exit_2_with_one_line(sets, line):
@@ -148,7 +149,7 @@ def test_the_case2_direction_with_the_disc_is_minus_the_gradient_of_the_infeasib
     central differences of I at the failing step 120 (which does not move)."""
     sc = build_scenario(load_config(DI, [*DISC, *START]))
     a = differentiate(sc, assess_theta(sc, sc.theta0, 500))
-    assert a.T == 120 and a.limiting == ("cbf_obstacle",) and a.infeasibility > 0
+    assert a.T == 120 and a.limiting == ("cbf_obstacle", "norm_ax_ay") and a.infeasibility > 0
     eps = 1e-5
     for i in range(sc.theta0.size):
         step = np.zeros(sc.theta0.size)
@@ -168,3 +169,121 @@ def test_rfggd_makes_the_disc_bounded_double_integrator_feasible():
     cfg = load_config(DI, [*DISC[:2], *START, "adaptation.method=rfggd", "adaptation.starts=16"])
     result = run_experiment(cfg)
     assert result.metrics["time_to_infeasibility"] == 500 and result.metrics["feasible"]
+
+
+DISC_CONFIG = str(CONFIGS / "double_integrator_disc.yaml")
+GROWING = ["controller.input_norm_bounds.0.max=a_max + 0.1*px"]  # a radius that moves with x
+
+
+def test_the_shipped_disc_config_every_step_against_cvxpy():
+    """configs/double_integrator_disc.yaml (two obstacles, ‖a‖ ≤ a_max written as the constant's
+    name, so a number) at the adapted θ of its README row: every fifth of 500 steps against
+    cvxpy + Clarabel; both obstacles' rows and the disc are active on some steps."""
+    sc = build_scenario(load_config(DISC_CONFIG))
+    (nb,) = sc.controller.norm_bounds
+    assert nb.value == 1.0 and nb.name == "norm_ax_ay"
+    theta = sc.theta_from({"p1": 3.535, "p2": 1.101, "k": 1.776})
+    roll = rollout(sc, theta, 500)
+    assert roll.time_to_infeasibility[0] == 500
+    disc = NormCone(np.eye(3)[:2], np.zeros(2), np.zeros(3), 1.0)
+    compared = 0
+    for k in range(0, 500, 5):
+        t, x = roll.t[k], roll.x[k]
+        G, h, _, _ = sc.controller.generic_step_data(t, x, theta[None])
+        ref = reference_solution(RowProblem(sc.controller.P(), sc.controller.q(t, x)[0], G[0],
+                                            h[0], [disc]))  # fmt: skip
+        if ref.refined:
+            np.testing.assert_allclose(roll.z[k, 0], ref.z, atol=1e-7, err_msg=f"step {k}")
+            compared += 1
+    assert compared >= 90
+    assert roll.active[:, 0, 0].any() and roll.active[:, 0, 1].any()
+    assert (np.linalg.norm(roll.z[:, 0, :2], axis=1) > 1.0 - 1e-6).sum() >= 20
+
+
+def test_a_radius_that_moves_with_the_state():
+    """max: a_max + 0.1 px (an expression in x): the bound at every step is the radius at that
+    step's state; rollout sensitivities (the cone's data now move with x) against central
+    differences; validate prints the expression."""
+    # at θ = 1 (at the adapted θ the closed loop chatters, ‖a‖ between 0.44 and 1 from step to
+    # step, and its sensitivities double every step: differences and derivatives both blow up)
+    smooth = ["controller.params={p1: 1, p2: 1, k: 1}", "adaptation.method=none"]
+    sc = build_scenario(load_config(DISC_CONFIG, [*GROWING, *smooth]))
+    (nb,) = sc.controller.norm_bounds
+    assert callable(nb.value)
+    T, eps = 200, 1e-6
+    roll = rollout(sc, sc.theta0, T)
+    radius = 1.0 + 0.1 * roll.x[:T, 0, 0]
+    norm = np.linalg.norm(roll.z[:, 0, :2], axis=1)
+    assert (norm <= radius + 1e-9).all() and (norm > radius - 1e-6).sum() >= 5
+    assert (radius > 1.05).any()
+    jac = rollout_jacobians(sc, roll)
+    for i in range(sc.theta0.size):
+        step = np.zeros(sc.theta0.size)
+        step[i] = eps
+        plus, minus = rollout(sc, sc.theta0 + step, T), rollout(sc, sc.theta0 - step, T)
+        fd_x = (plus.x[:, 0] - minus.x[:, 0]) / (2 * eps)
+        assert np.abs(jac.d_x[..., i] - fd_x).max() <= 1e-5 * (1 + np.abs(fd_x).max()), i
+    res = runner.invoke(app, ["validate", DISC_CONFIG, "--set", GROWING[0]])
+    assert "# cone norm_ax_ay: ‖(ax, ay)‖₂ ≤ a_max + 0.1*px  (controller.input_norm_bounds.0: " \
+           "a second-order cone of size 3; the controller is an SOCP)" in res.output  # fmt: skip
+
+
+def test_the_case2_direction_with_a_moving_radius_is_minus_the_gradient():
+    """The ACC (configs/acc_robust.yaml, its barrier plain) with |u| ≤ 0.9 + 0.01 v as a norm
+    bound instead of its box: at the failing step the cone's slack t adds t ∇θc (through v_T)
+    to c = −∇θI. Its rows' G do not depend on θ, so c is exact: against central differences
+    of I to 1e-4, where leaving the term out is 1 % off."""
+    from rfggd_cli.adapt.cone_slacks import cone_direction
+
+    sets = ["system.barriers.0.robust=null", "controller.input_bounds={}",
+            "controller.input_norm_bounds=[{inputs: [u], max: '0.9 + 0.01*v'}]"]  # fmt: skip
+    sc = build_scenario(load_config(str(CONFIGS / "acc_robust.yaml"), sets))
+    assert not sc.controller.robust and callable(sc.controller.norm_bounds[0].value)
+    a = differentiate(sc, assess_theta(sc, sc.theta0, 1000))
+    assert a.T == 300 and a.limiting == ("cbf_headway", "norm_u") and a.cone_slacks[0] > 0.01
+    term = cone_direction(sc.controller, float(a.roll.t[a.T]), a.roll.x[a.T, 0],
+                          a.jac.d_x[a.T], a.slack_z, a.weights, a.cone_slacks)  # fmt: skip
+    eps = 1e-6
+    for i in range(sc.theta0.size):
+        step = np.zeros(sc.theta0.size)
+        step[i] = eps
+        plus, minus = assess_theta(sc, sc.theta0 + step, 1000), assess_theta(sc, sc.theta0 - step,
+                                                                            1000)  # fmt: skip
+        assert plus.T == minus.T == a.T
+        fd = -(plus.infeasibility - minus.infeasibility) / (2 * eps)
+        assert a.direction[i] == pytest.approx(fd, rel=1e-4), i
+        assert abs(a.direction[i] - term[i] - fd) > 1e-2 * abs(fd), i
+
+
+def test_a_radius_expression_is_for_expression_systems_only():
+    sets = ["--set", "controller.input_norm_bounds=[{inputs: [u], max: 'b'}]"]
+    res = runner.invoke(app, ["validate", str(CONFIGS / "car.yaml"), *sets])
+    assert res.exit_code == 2
+    assert res.output.splitlines() == [
+        "error: controller.input_norm_bounds.0.max: expected a number (expressions in t and x "
+        "are for expression systems, `scenario: system`)"
+    ]
+
+
+@pytest.mark.slow
+def test_rfggd_makes_the_shipped_disc_config_feasible():
+    """As shipped: from (p1, p2) = (10, 3), infeasible at step 120, to all 500 steps."""
+    result = run_experiment(load_config(DISC_CONFIG))
+    assert result.metrics["initial_time_to_infeasibility"] == 120
+    assert result.metrics["time_to_infeasibility"] == 500 and result.metrics["feasible"]
+
+
+def test_the_controller_names_the_cone_among_the_limiting_rows():
+    """At the disc double integrator's failing step (θ₀ = (10, 3), step 120) a user's loop sees
+    the SOCP infeasible, the obstacle row and the disc limiting, with the assessment's slacks."""
+    cfg = load_config(DISC_CONFIG, ["adaptation.method=none"])
+    sc = build_scenario(cfg)
+    roll = rollout(sc, sc.theta0, 500)
+    T = int(roll.time_to_infeasibility[0])
+    assert T == 120
+    u, info = Controller.from_config(cfg)(roll.t[T], roll.x[T, 0])
+    assert np.isnan(u).all() and info.status.label == "infeasible"
+    a = assess_theta(sc, sc.theta0, 500)
+    assert info.limiting == a.limiting == ("cbf_obstacle", "norm_ax_ay")
+    assert info.min_slacks["cbf_obstacle"] == pytest.approx(a.slacks[0], abs=1e-12)
+    assert info.min_slacks["norm_ax_ay"] == pytest.approx(a.cone_slacks[0], abs=1e-12)

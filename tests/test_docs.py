@@ -179,3 +179,34 @@ def test_robustness_md_config_runs_and_its_error_line_is_what_rfggd_prints(tmp_p
 
 def read(name: str) -> str:
     return (DOCS / name).read_text().replace("\n", " ")
+
+
+def test_scenarios_md_cone_excerpts_are_the_shipped_configs_and_validate_prints_the_cone():
+    """The YAML excerpts of the cones section are lines of the shipped configs they name, and
+    the cone line shown is what `rfggd validate` prints."""
+    from tests.paths import CONFIGS
+
+    excerpts = [b for b in blocks("scenarios.md", "yaml") if b.startswith("# configs/")]
+    assert len(excerpts) == 2
+    for excerpt in excerpts:
+        name = excerpt.split()[1].removeprefix("configs/").rstrip(",")
+        shipped = (CONFIGS / name).read_text().splitlines()
+        for line in excerpt.splitlines()[1:]:
+            assert line in shipped, (name, line)
+    texts = blocks("scenarios.md", "text")
+    (shown,) = [b for b in texts if "validate configs/double_integrator_disc" in b]
+    res = subprocess.run([RFGGD, "validate", str(CONFIGS / "double_integrator_disc.yaml")],
+                         capture_output=True, text=True, env=checkout_env())  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert shown.strip().splitlines()[-1] in res.stdout.splitlines()
+
+
+def test_scenarios_md_robust_wall_prints_what_the_text_says(tmp_path):
+    wall, robust = blocks("scenarios.md", "python")[:2]
+    (tmp_path / "wall_robot.py").write_text(wall)
+    (tmp_path / "robust_wall.py").write_text(robust)
+    res = subprocess.run([sys.executable, "robust_wall.py"], cwd=tmp_path, capture_output=True,
+                         text=True, env=checkout_env())  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == ["False 1.4987 0.0013", "True 1.4655 0.0345"]
+    assert "prints `False 1.4987 0.0013` and `True 1.4655 0.0345`" in read("scenarios.md")

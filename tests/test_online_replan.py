@@ -50,6 +50,8 @@ def check_never_worse(cfg, constant: int, res) -> int:
         ("acc.yaml", ["controller.params.alpha=5"], 303, 1000),
         ("double_integrator.yaml", ["controller.params.p1=10", "controller.params.p2=3"], 121, 500),
         ("car_system.yaml", [], 91, 142),
+        ("double_integrator_disc.yaml", [], 120, 500),  # SOCP controllers: a norm bound,
+        ("acc_robust.yaml", [], 298, 1000),  # a robust barrier
     ],
 )
 def test_the_shipped_online_settings_reach_what_constant_theta_cannot(name, sets, constant, online):
@@ -91,10 +93,12 @@ def test_replan_every_must_be_a_positive_whole_number(value):
 SHIPPED = [
     ("acc.yaml", []),
     ("acc_filter.yaml", []),
+    ("acc_robust.yaml", []),
     ("acc_uncertain.yaml", []),
     ("car.yaml", []),
     ("car_system.yaml", []),
     ("double_integrator.yaml", []),
+    ("double_integrator_disc.yaml", []),
     ("leader_follower.yaml", []),
     ("leader_follower.yaml", [BOUNDED]),
     ("leader_follower_system.yaml", []),

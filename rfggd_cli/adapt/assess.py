@@ -9,7 +9,8 @@ coefficients of order 1/M = 6e-4 against the force bound's 1),
 
     min_{u, s} Σ_j s_j²   s.t.   ĝ_j u ≤ ĉ_j + s_j,  s ≥ 0   (at step T; s = 0 when feasible),
 
-the limiting set L = {j : s_j > 0} (by row name), and the reward R = Σ_{k<T} r_k. CLF rows
+the limiting set L = {j : s_j > 0} (by row name; a conic controller's norm bounds with t_I > 0
+too, :mod:`rfggd_cli.adapt.cone_slacks`), and the reward R = Σ_{k<T} r_k. CLF rows
 never limit: each has its own slack δ_j, which satisfies it for any u. θ′ is better
 than θ (:func:`better`) when, for θ Case 2, T′ > T or T′ = T with I′ < I; for θ Case 1, T′ =
 steps and R′ ≥ R. A failing step that is not an infeasible QP (a numerical fault, a NaN state)
@@ -56,6 +57,7 @@ from typing import Any
 
 import numpy as np
 
+from rfggd_cli.adapt.cone_slacks import StepCones, cone_direction, cone_slacks, step_cones
 from rfggd_cli.closed_loop import Rollout, rollout
 from rfggd_cli.control.scenario import Scenario
 from rfggd_cli.qp.diagnose import diagnose_arrays
@@ -73,7 +75,8 @@ class Assessment:
 
     slacks: s at the failing step (p,), zero off L (None when feasible); slack_z: the slack
     problem's minimiser z* (n_z,); limiting: names of the rows in L; weights: w = s/‖G_j,u‖, the
-    weights of the Case-2 direction; b: the cell of ``roll``.
+    weights of the Case-2 direction; cone_slacks: t_I of a conic controller's norm bounds (None
+    for a QP controller); b: the cell of ``roll``.
     """
 
     roll: Rollout
@@ -89,6 +92,7 @@ class Assessment:
     direction: np.ndarray | None = None
     b: int = 0
     failed: bool = False  # the rollout raised (a bug or a solver fault): the worst score
+    cone_slacks: np.ndarray | None = None
 
     @property
     def theta(self) -> np.ndarray:
@@ -113,7 +117,6 @@ def assess_thetas(
 
 def assess_rollout(scenario: Scenario, roll: Rollout, steps: int) -> list[Assessment]:
     """The assessment of every cell of a recorded rollout over a horizon of ``steps``."""
-    names = scenario.controller.row_names
     n_u = scenario.dynamics.n_u
     out = []
     for b in range(roll.theta.shape[0]):
@@ -128,68 +131,62 @@ def assess_rollout(scenario: Scenario, roll: Rollout, steps: int) -> list[Assess
             sl = np.zeros(C1.shape[0])  # a fault, not an infeasible QP: no direction, worst score
             out.append(Assessment(roll, T, 2, math.inf, reward, sl, b=b))
             continue
-        sl, w, z, cone_part = slacks_and_cones(G, C1, n_u, scenario.controller.norm_bounds)
-        score = 0.5 * float(sl @ sl + cone_part) if np.isfinite(sl).all() else math.inf
-        limiting = tuple(n for n, s in zip(names, sl, strict=True) if s > 0)
+        cones = step_cones(scenario.controller, float(roll.t[T]), roll.x[T, b])
+        sl, w, z, t_I = slacks_and_cones(G, C1, n_u, cones)
+        score = 0.5 * float(sl @ sl + t_I @ t_I) if np.isfinite(sl).all() else math.inf
+        limiting = tuple(named_slacks(scenario.controller, sl, t_I))
         out.append(
             Assessment(roll, T, 2, score, reward, np.nan_to_num(sl), z, limiting,
-                       weights=np.nan_to_num(w), b=b)
+                       weights=np.nan_to_num(w), b=b,
+                       cone_slacks=None if cones is None else np.nan_to_num(t_I))
         )  # fmt: skip
     return out
 
 
 def minimum_slacks(
-    G: np.ndarray, C1: np.ndarray, n_u: int, norm_bounds: tuple = ()
+    G: np.ndarray, C1: np.ndarray, n_u: int, cones: StepCones | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Slacks s (p,) of the row-normalised minimum-slack problem, zero off L, the direction
-    weights w = s/‖G_j,u‖ (p,) and the minimiser z* (n_z,) (module docstring)."""
-    slacks, weights, z, _ = slacks_and_cones(G, C1, n_u, norm_bounds)
+    weights w = s/‖G_j,u‖ (p,) and the minimiser z* (n_z,) (module docstring); ``cones``: a
+    conic controller's cones at the step (:mod:`rfggd_cli.adapt.cone_slacks`)."""
+    slacks, weights, z, _ = slacks_and_cones(G, C1, n_u, cones)
     return slacks, weights, z
 
 
 def slacks_and_cones(
-    G: np.ndarray, C1: np.ndarray, n_u: int, norm_bounds: tuple = ()
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """:func:`minimum_slacks` and Σ t_j² of the norm bounds' cones (0 without them), so that
-    I = ½(Σ s_j² + Σ t_j²) is the value whose gradient the Case-2 direction is.
+    G: np.ndarray, C1: np.ndarray, n_u: int, cones: StepCones | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`minimum_slacks` and the slacks t_I of the norm bounds' cones (none without them),
+    so that I = ½(Σ s_j² + Σ t_I²) is the value whose gradient the Case-2 direction is.
 
     A CLF row … − δ_j ≤ … is satisfiable by its own slack δ_j, which no other row uses, so CLF
-    rows never limit (s_j = 0, δ*_j = the least value that satisfies them) and the problem is
-    solved over u and the other rows only: left in, the free δ_j would make the optimal set
-    unbounded (every larger δ_j is optimal too), which the solvers handle poorly.
+    rows never limit (s_j = 0, δ*_j = the least value that satisfies them, robust or not) and
+    the problem is solved over u and the other rows only: left in, the free δ_j would make the
+    optimal set unbounded (every larger δ_j is optimal too), which the solvers handle poorly.
     """
     clf_rows = np.abs(G[:, n_u:]).max(axis=1, initial=0.0) > 0
-    rows = ~clf_rows
-    norms = np.linalg.norm(G[rows, :n_u], axis=1)
+    rows = np.flatnonzero(~clf_rows)
+    norms = np.linalg.norm(G[:, :n_u], axis=1)
     norms = np.where(norms > 0, norms, 1.0)
-    if norm_bounds:
-        diag = _cone_slacks(G[rows, :n_u] / norms[:, None], C1[rows] / norms, n_u, norm_bounds)
-    else:
-        diag = diagnose_arrays(G[rows, :n_u] / norms[:, None], C1[rows] / norms)
     slacks = np.zeros(C1.shape[0])
-    weights = np.zeros(C1.shape[0])
-    slacks[rows] = np.where(diag.limiting, diag.slacks, 0.0)
-    weights[rows] = slacks[rows] / norms
+    if cones is not None:
+        diag, s_all, limiting = cone_slacks(G, C1, norms, rows, n_u, cones)
+        slacks[rows] = np.where(limiting[rows], s_all[rows], 0.0)
+        t_I = np.where(diag.cone_limiting, diag.cone_slacks, 0.0)[: len(cones.norm_bounds)]
+    else:
+        diag = diagnose_arrays(G[rows, :n_u] / norms[rows, None], C1[rows] / norms[rows])
+        slacks[rows] = np.where(diag.limiting, diag.slacks, 0.0)
+        t_I = np.zeros(0)
+    weights = slacks / norms
     u = diag.z
     z = np.zeros(G.shape[1])
     z[:n_u] = u
+    sigmas = dict(cones.robust) if cones is not None else {}
     for j in np.flatnonzero(clf_rows):  # δ_i = the least value that satisfies row j
         col = n_u + int(np.flatnonzero(G[j, n_u:])[0])
-        z[col] = max(z[col], (G[j, :n_u] @ u - C1[j]) / -G[j, col])
-    cone_part = float(np.sum(diag.cone_slacks**2)) if norm_bounds else 0.0
-    return slacks, weights, z, cone_part
-
-
-def _cone_slacks(G: np.ndarray, C1: np.ndarray, n_u: int, norm_bounds: tuple) -> Any:
-    """The same minimum-slack problem with the controller's norm bounds ‖u_I‖ ≤ c_I as cones,
-    relaxed too (:func:`rfggd_cli.socp.diagnose.diagnose_socp`); a cone's c_I depends on neither
-    x nor θ, so, like a constant bound row, its slack adds no term to the direction."""
-    from rfggd_cli.socp import NormCone
-    from rfggd_cli.socp.diagnose import diagnose_socp
-
-    cones = [NormCone(np.eye(n_u)[list(nb.indices)], np.zeros(len(nb.indices)), np.zeros(n_u),
-                      float(nb.value)) for nb in norm_bounds]  # fmt: skip
-    return diagnose_socp(G, C1, cones)
+        need = G[j, :n_u] @ u - C1[j] + sigmas.get(j, 0.0) * np.sqrt(1.0 + u @ u)
+        z[col] = max(z[col], need / -G[j, col])
+    return slacks, weights, z, t_I
 
 
 def limiting_at_failure(scenario: Scenario, roll: Rollout, b: int = 0) -> tuple[str, ...]:
@@ -201,8 +198,18 @@ def limiting_at_failure(scenario: Scenario, roll: Rollout, b: int = 0) -> tuple[
     G, C1 = roll.G[T, b], roll.C1[T, b]
     if not (np.isfinite(G).all() and not np.isnan(C1).any()):
         return ()
-    slacks, _, _ = minimum_slacks(G, C1, scenario.dynamics.n_u, scenario.controller.norm_bounds)
-    return tuple(n for n, s in zip(scenario.controller.row_names, slacks, strict=True) if s > 0)
+    cones = step_cones(scenario.controller, float(roll.t[T]), roll.x[T, b])
+    slacks, _, _, t_I = slacks_and_cones(G, C1, scenario.dynamics.n_u, cones)
+    return tuple(named_slacks(scenario.controller, slacks, t_I))
+
+
+def named_slacks(controller: Any, slacks: np.ndarray, t_I: np.ndarray) -> dict[str, float]:
+    """The limiting set by name with its slacks: the rows with s_j > 0 (``row_names``), then
+    the norm bounds with t_I > 0 (``norm_<inputs>``)."""
+    out = {n: float(v) for n, v in zip(controller.row_names, slacks, strict=True) if v > 0}
+    names = [nb.name for nb in controller.norm_bounds]
+    out |= {n: float(v) for n, v in zip(names, t_I, strict=False) if v > 0}
+    return out
 
 
 def assess_theta(scenario: Scenario, theta: np.ndarray, steps: int, **kw: object) -> Assessment:
@@ -221,6 +228,11 @@ def differentiate(scenario: Scenario, a: Assessment, *, exact: bool = True) -> A
     d_G = a.jac.d_G_fail if exact and a.slack_z is not None else None
     weights = a.weights if a.weights is not None else a.slacks
     a.direction = case2_direction(weights, a.jac.d_C1_fail, d_G, a.slack_z)
+    if d_G is not None and a.cone_slacks is not None:  # the cones' data move with x_T too
+        x_T, d_x = a.roll.x[a.T, a.b], a.jac.d_x[a.T]
+        a.direction = a.direction + cone_direction(
+            scenario.controller, float(a.roll.t[a.T]), x_T, d_x, a.slack_z, weights, a.cone_slacks
+        )
     return a
 
 
@@ -284,6 +296,7 @@ __all__ = [
     "differentiate",
     "limiting_at_failure",
     "minimum_slacks",
+    "named_slacks",
     "objective",
     "slacks_and_cones",
 ]

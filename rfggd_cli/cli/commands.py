@@ -315,11 +315,10 @@ def validate(
             typer.echo(dump_config_yaml(experiment), nl=False)
             for line in experiment.spec.describe(experiment):
                 typer.echo(line)
-            for i, nb in enumerate(experiment.controller.input_norm_bounds or ()):
-                inputs = ", ".join(nb.inputs)
-                typer.echo(f"# cone norm_{'_'.join(nb.inputs)}: ‖({inputs})‖₂ ≤ {nb.max:g}  "
-                           f"(controller.input_norm_bounds.{i}: a second-order cone of size "
-                           f"{len(nb.inputs) + 1}; the controller is an SOCP)")  # fmt: skip
+            from rfggd_cli.cli.cones import cone_lines
+
+            for line in cone_lines(experiment):
+                typer.echo(line)
 
 
 def _scenario_table(names: Sequence[str]) -> Table:

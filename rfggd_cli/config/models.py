@@ -65,10 +65,18 @@ RATE_TOL = 1e-9  # relative slack on α·dt ≤ 1, so that α = 1/dt from a lins
 
 
 class NormBoundConfig(ConfigModel):
-    """‖(u_i for i in ``inputs``)‖₂ ≤ ``max``: a second-order cone in the controller."""
+    """‖(u_i for i in ``inputs``)‖₂ ≤ ``max``: a second-order cone in the controller (``max`` a
+    number, or for expression systems an expression in t, x and the constants)."""
 
     inputs: Annotated[list[str], Field(min_length=1)]
-    max: PositiveFloat
+    max: Expression  # a number > 0, or for expression systems an expression in t, x
+
+    @field_validator("max")
+    @classmethod
+    def _positive(cls, value: Any) -> Any:
+        if not isinstance(value, str) and not value > 0:
+            raise ValueError(f"expected a number > 0 or an expression, got {value:g}")
+        return value
 
     @field_validator("inputs")
     @classmethod
@@ -82,7 +90,7 @@ class ControllerConfig(ConfigModel):
     """Controller parameters θ by name (class-K rates in 1/s, and ``k`` for a CLF), input bounds
     ``{input: [lo, hi]}`` (numbers, ``±.inf`` for an open side, or for expression systems
     expressions in t, x and the constants), norm bounds ``[{inputs: [a, b], max: c}]``
-    (‖(u_a, u_b)‖₂ ≤ c, a number: a second-order cone, so that the controller is an SOCP), the
+    (‖(u_a, u_b)‖₂ ≤ c, a second-order cone, so that the controller is an SOCP), the
     QP backend, and an optional robustness margin
     ε ≥ 0 in every CBF row (ḣ ≥ −α κ(h) + ε; with ``tune_margin`` it is a parameter, ``margin``,
     that adaptation tunes in 0 ≤ ε ≤ ``margin_max``)."""
@@ -286,6 +294,11 @@ def _resolve(config: ExperimentConfig) -> list[str]:
                 f"and x are for expression systems, `scenario: system`)"
             )
     for i, nb in enumerate(config.controller.input_norm_bounds or ()):
+        if isinstance(nb.max, str) and not spec.expression_bounds:
+            problems.append(
+                f"controller.input_norm_bounds.{i}.max: expected a number (expressions in t and "
+                f"x are for expression systems, `scenario: system`)"
+            )
         for name in nb.inputs:
             if name not in inputs:
                 problems.append(

@@ -22,7 +22,14 @@ In the form ½zᵀPz + qᵀz, Gz ≤ h_G:  P = blockdiag(H, 2Q₁, …, 2Q_m), q
 Norm bounds ‖u_I‖₂ ≤ c_I(t, x) on a group I of inputs (``norm_bounds``) are second-order cones,
 not rows of G: the controller is then an SOCP (:mod:`rfggd_cli.socp`), each bound the cone block
 s = (c_I, u_I) ∈ Q^{|I|+1} of the standard form A z + s = b, with A = [0; −E_I] and
-b = (c_I, 0) (E_I selects the inputs I of z); :meth:`CBFCLFQP.cone_rows` gives them.
+b = (c_I, 0) (E_I selects the inputs I of z). A **robust** row j (``robust``: a barrier or CLF
+row under a worst-case model error of size σ_j(t, x) ≥ 0) asks its margin to cover the error,
+
+    h_G,j − G_j z ≥ σ_j ‖(1, u)‖₂,   the cone block  s = (h_G,j − G_j z, σ_j, σ_j u) ∈ Q^{n_u+2},
+
+A = [G_j; 0; −σ_j E_u], b = (h_G,j, σ_j, 0); the row leaves the linear block for its cone (its
+margin e_j = h_G,j − G_j z* and its multiplier are the cone's first entries). Cones are the
+norm bounds, then the robust rows; :meth:`CBFCLFQP.cone_blocks` gives them.
 
 H = None and no CLF gives an LP (the car: max u, i.e. l = −1). The constraint margins at the
 solution are e = h_G − G z* ≥ 0; writing e_j = C1_j + C2_jᵀu, the u-independent part is
@@ -99,6 +106,20 @@ class NormBoundRow:
 
 
 @dataclass(frozen=True)
+class RobustRow:
+    """Row ``row`` of G (a barrier or CLF row, in :attr:`CBFCLFQP.row_names` order) made robust
+    to a model error of size σ(t, x): h_G − G z ≥ σ ‖(1, u)‖₂ (module docstring)."""
+
+    row: int
+    name: str  # the row's name, e.g. ``cbf_headway``
+    sigma: BoundValue
+
+    def value(self, t: Any, x: Any) -> Any:
+        """σ(t, x), shape (B,)."""
+        return self.sigma(t, x) if callable(self.sigma) else self.sigma + 0.0 * as_time(t, x)
+
+
+@dataclass(frozen=True)
 class CBFCLFQP:
     """CBF-CLF-QP builder; see the module docstring for the maths."""
 
@@ -110,6 +131,7 @@ class CBFCLFQP:
     slack_weights: tuple[float, ...] = ()  # Q_j, one per CLF
     bounds: tuple[BoundRow, ...] = ()
     norm_bounds: tuple[NormBoundRow, ...] = ()  # second-order cones (module docstring)
+    robust: tuple[RobustRow, ...] = ()  # rows whose margin covers σ‖(1, u)‖ (module docstring)
     param_names: tuple[str, ...] = field(default=())
     margin: float = 0.0  # ε in every CBF row (module docstring)
     margin_param: str | None = None  # the θ entry that is ε, when adaptation tunes it
@@ -127,6 +149,10 @@ class CBFCLFQP:
         missing = [n for n in needed if n not in self.param_names]
         if missing:
             raise ValueError(f"param_names: expected to contain {missing}, got {self.param_names}")
+        n_cert = len(self.barriers) + len(self.clfs)
+        rows = [r.row for r in self.robust]
+        if any(not 0 <= r < n_cert for r in rows) or len(set(rows)) != len(rows):
+            raise ValueError(f"robust: expected distinct barrier or CLF rows, got rows {rows}")
         if len(self.slack_weights) != len(self.clfs):
             raise ValueError(
                 f"slack_weights: expected one per CLF ({len(self.clfs)}), "
@@ -235,23 +261,42 @@ class CBFCLFQP:
         return xp.concat([G_u, G_b], -2), xp.concat([h_G, h_b], -1), f, g
 
     @property
-    def cone_sizes(self) -> tuple[int, ...]:
-        """The size of each norm bound's cone, |I| + 1."""
-        return tuple(len(nb.indices) + 1 for nb in self.norm_bounds)
+    def conic(self) -> bool:
+        """True when the controller is an SOCP (norm bounds or robust rows), not a QP."""
+        return bool(self.norm_bounds or self.robust)
 
-    def cone_rows(self, t: Any, x: Any) -> tuple[np.ndarray, np.ndarray]:
-        """The norm bounds in standard form: A_c (m_c, n_z) constant and b_c (B, m_c), so that
-        s = b_c − A_c z = (c_I, u_I) per bound must lie in its cone (m_c = Σ (|I| + 1))."""
-        A = np.zeros((sum(self.cone_sizes), self.n_z))
-        cols, r = [], 0
+    @property
+    def cone_sizes(self) -> tuple[int, ...]:
+        """The size of each cone: |I| + 1 per norm bound, then n_u + 2 per robust row."""
+        sizes = [len(nb.indices) + 1 for nb in self.norm_bounds]
+        return (*sizes, *(self.n_u + 2 for _ in self.robust))
+
+    @property
+    def linear_rows(self) -> np.ndarray:
+        """Indices of the rows of G that stay linear rows (all but the robust ones)."""
+        robust = {r.row for r in self.robust}
+        return np.array([j for j in range(self.n_rows) if j not in robust], dtype=int)
+
+    def cone_blocks(self, t: Any, x: Any, G: Any, h: Any) -> tuple[Any, Any]:
+        """The cones in standard form, A_c (B, m_c, n_z) and b_c (B, m_c) (m_c = Σ sizes), so
+        that s = b_c − A_c z lies in the cones (module docstring), from the rows G (B, p, n_z),
+        h (B, p) at (t, x). NumPy arrays, complex ones too (complex-step derivatives)."""
+        B = h.shape[0]
+        A = np.zeros((B, sum(self.cone_sizes), self.n_z), dtype=np.result_type(G, h, x))
+        b = np.zeros((B, A.shape[1]), dtype=A.dtype)
+        r = 0
         for nb in self.norm_bounds:
-            value = np.asarray(nb.rhs(t, x), dtype=float)
-            cols.append(value)
+            b[:, r] = nb.rhs(t, x)
             for j, i in enumerate(nb.indices):
-                A[r + 1 + j, i] = -1.0
-                cols.append(np.zeros_like(value))
+                A[:, r + 1 + j, i] = -1.0
             r += len(nb.indices) + 1
-        return A, np.stack(cols, -1)
+        for rr in self.robust:
+            sigma = rr.value(t, x)
+            A[:, r], b[:, r], b[:, r + 1] = G[:, rr.row], h[:, rr.row], sigma
+            for i in range(self.n_u):
+                A[:, r + 2 + i, i] = -sigma
+            r += self.n_u + 2
+        return A, b
 
     def qp_data(self, t: Any, x: Any, theta: Any) -> tuple[np.ndarray, Any, Any, Any]:
         """(P, q, G, h_G): P constant (n_z, n_z); q (B, n_z); G (B, p, n_z); h_G (B, p)."""

@@ -3,7 +3,8 @@ r"""The cost and the input-bound rows of an expression system.
 The **cost** c(t, x, u), at most quadratic in u: H = ∂²c/∂u² (must be constant in t and x and
 positive semidefinite) and l(t, x) = ∂c/∂u at u = 0, so that c = ½uᵀHu + lᵀu + const; the
 default cost is ‖u‖². **Bounds** ``{input: (lo, hi)}``: numbers as numbers (±inf: no row),
-expressions in t, x and the constants compiled (:mod:`rfggd_cli.control.compiled`).
+expressions in t, x and the constants compiled (:mod:`rfggd_cli.control.compiled`); the same for
+the **conic rows**: norm bounds' radii and robust rows' σ.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 import sympy
 
-from rfggd_cli.control.cbf_clf_qp import BoundRow
+from rfggd_cli.control.cbf_clf_qp import BoundRow, NormBoundRow, RobustRow
 from rfggd_cli.control.compiled import Compiled
 from rfggd_cli.control.expression_parts import ExpressionBound, ExpressionLinearCost
 from rfggd_cli.control.lie import Symbols, ZeroTest
@@ -85,7 +86,6 @@ def bounds(
 ) -> tuple[BoundRow, ...]:
     """Bound rows of ``{input: (lo, hi)}``: numbers as numbers (±inf: no row), expressions in
     t, x and the constants compiled."""
-    names = sym.table(inputs=False)
     rows: list[BoundRow] = []
     given = {name: (lo, hi) for name, lo, hi in src.bounds}
     for j, name in enumerate(src.inputs):
@@ -97,22 +97,68 @@ def bounds(
                     continue
                 rows.append(BoundRow(j, name, side, float(value)))
                 continue
-            expr = col.parse(f"{src.bounds_key}.{name}.{index}", value, names)
-            if expr is None:
+            key = f"{src.bounds_key}.{name}.{index}"
+            number = value_of(key, value, sym, col, compiled, consts)
+            if number is None:
                 continue
-            if not expr.free_symbols & {sym.t, *sym.states}:
-                number = _number(expr, dict(zip(sym.constants, consts, strict=True)))
-                if number is None:
-                    key = f"{src.bounds_key}.{name}.{index}"
-                    col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS}")
-                    continue
-                if not (
-                    (side == "max" and number == np.inf) or (side == "min" and number == -np.inf)
-                ):
-                    rows.append(BoundRow(j, name, side, number))
+            if not callable(number) and (
+                (side == "max" and number == np.inf) or (side == "min" and number == -np.inf)
+            ):
                 continue
-            rows.append(BoundRow(j, name, side, ExpressionBound(compiled([expr]), consts)))
+            rows.append(BoundRow(j, name, side, number))
     return tuple(rows)
+
+
+def value_of(
+    key: str,
+    value: str,
+    sym: Symbols,
+    col: Collector,
+    compiled: Callable[..., Compiled],
+    consts: tuple[float, ...],
+) -> float | ExpressionBound | None:
+    """An expression in t, x and the constants (a bound, a norm bound's radius, a robust row's
+    σ): a number where it depends on neither t nor x, else compiled to a function of (t, x);
+    None (a problem said at ``key``) where it does not parse or is not a real number."""
+    expr = col.parse(key, value, sym.table(inputs=False))
+    if expr is None:
+        return None
+    if expr.free_symbols & {sym.t, *sym.states}:
+        return ExpressionBound(compiled([expr]), consts)
+    number = _number(expr, dict(zip(sym.constants, consts, strict=True)))
+    if number is None:
+        col.problems.append(f"{key}: {NOT_FINITE_WITH_CONSTANTS}")
+    return number
+
+
+def conic_rows(
+    src: SystemSource,
+    sym: Symbols,
+    col: Collector,
+    compiled: Callable[..., Compiled],
+    consts: tuple[float, ...],
+) -> tuple[tuple[NormBoundRow, ...], tuple[RobustRow, ...]]:
+    """The norm bounds ‖u_I‖₂ ≤ c_I(t, x) and the robust rows (σ_j(t, x) of a barrier or CLF)
+    of a system (:mod:`rfggd_cli.control.cbf_clf_qp`): numbers or compiled expressions."""
+    norms = []
+    for i, (inputs, radius) in enumerate(src.norm_bounds):
+        key = f"{src.norm_bounds_key}.{i}.max"
+        value = radius if not isinstance(radius, str) else value_of(key, radius, sym, col,
+                                                                    compiled, consts)  # fmt: skip
+        if value is not None:
+            index = tuple(src.inputs.index(n) for n in inputs)
+            norms.append(NormBoundRow(index, tuple(inputs), value))
+    robust = []
+    certs = [*(("cbf", b) for b in src.barriers), *(("clf", c) for c in src.clfs)]
+    for row, (kind, cert) in enumerate(certs):
+        if cert.sigma is None:
+            continue
+        key = f"{cert.key}.robust.sigma"
+        sigma = cert.sigma if not isinstance(cert.sigma, str) else value_of(
+            key, cert.sigma, sym, col, compiled, consts)  # fmt: skip
+        if sigma is not None:
+            robust.append(RobustRow(row, f"{kind}_{cert.name}", sigma))
+    return tuple(norms), tuple(robust)
 
 
 def degree_bound(expr: sympy.Expr, variables: Sequence[sympy.Symbol]) -> int | None:
@@ -169,4 +215,4 @@ def _number(expr: sympy.Expr, const_values: Mapping[sympy.Symbol, float]) -> flo
     return float(number.real)
 
 
-__all__ = ["NOT_FINITE_WITH_CONSTANTS", "bounds", "cost"]
+__all__ = ["NOT_FINITE_WITH_CONSTANTS", "bounds", "conic_rows", "cost", "value_of"]

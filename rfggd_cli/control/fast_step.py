@@ -70,8 +70,8 @@ class FastStep:
 def fast_step(ctrl: CBFCLFQP, t0: float, x0: np.ndarray, theta0: np.ndarray) -> FastStep | None:
     """The fast step of an expression system's controller, checked against
     :meth:`CBFCLFQP.generic_step_data` at (t₀, x₀; θ₀) (None where it does not apply or
-    disagrees; None for a controller with norm bounds, an SOCP: the batch path solves it)."""
-    rows = None if ctrl.norm_bounds else fast_rows(ctrl)
+    disagrees; None for a conic controller, an SOCP: the batch path solves it)."""
+    rows = None if ctrl.conic else fast_rows(ctrl)
     if rows is None:
         return None
     from rfggd_cli.qp.single import SingleQP  # numba (loaded by the rows already)

@@ -39,9 +39,10 @@ from typing import Any
 import numpy as np
 import sympy
 
-from rfggd_cli.control.cbf_clf_qp import BoundRow
+from rfggd_cli.control.cbf_clf_qp import BoundRow, NormBoundRow, RobustRow
 from rfggd_cli.control.compiled import Compiled, compile_exprs
 from rfggd_cli.control.cost_bounds import bounds as bound_rows
+from rfggd_cli.control.cost_bounds import conic_rows
 from rfggd_cli.control.cost_bounds import cost as cost_terms
 from rfggd_cli.control.expression_parts import (
     ExpressionCertificate,
@@ -80,6 +81,8 @@ class CompiledSystem:
     signals: tuple[str, ...] = ()  # the run-time signals, the last entries of the state vector
     signal_values: dict[str, sympy.Expr] | None = None  # s(t, x_p) of those given one
     of_time: tuple[str, ...] = ()  # the signals given as functions of t: substituted in the rows
+    norm_bounds: tuple[NormBoundRow, ...] = ()  # cones ‖u_I‖₂ ≤ c_I(t, x)
+    robust: tuple[RobustRow, ...] = ()  # rows whose margin covers σ(t, x)‖(1, u)‖₂
 
 
 @dataclass
@@ -327,15 +330,31 @@ def compile_system(src: SystemSource) -> CompiledSystem:
     const_values = dict(zip(d.sym.constants, d.consts, strict=True))
     hessian, linear = cost_terms(src, d.sym, d.col, const_values, d.compiled, d.zero)
     bounds = bound_rows(src, d.sym, d.col, d.compiled, d.consts)
+    norm_bounds, robust = conic_rows(src, d.sym, d.col, d.compiled, d.consts)
     reward = _reward(d, exprs)
     if d.col.problems:
         raise SystemErrors(d.col.problems)
     dynamics = _dynamics(d)
     checks = _checks(src, dynamics, row_checks, linear, reward, bounds)
+    checks += _conic_checks(src, norm_bounds, robust)
     return CompiledSystem(dynamics, tuple(barriers), tuple(clfs), hessian, linear, bounds,
                           reward, tuple(src.param_order), rows, checks,
                           time.perf_counter() - start, tuple(src.signals), d.signal_values,
-                          tuple(d.sym.replaced))  # fmt: skip
+                          tuple(d.sym.replaced), norm_bounds, robust)  # fmt: skip
+
+
+def _conic_checks(
+    src: SystemSource, norm_bounds: tuple[NormBoundRow, ...], robust: tuple[RobustRow, ...]
+) -> list[tuple[str, Check]]:
+    """The conic rows' expressions evaluated at a point, by key (``nonfinite_at``)."""
+    checks: list[tuple[str, Check]] = [
+        (f"{src.norm_bounds_key}.{i}.max", lambda t, x, th, nb=nb: [nb.rhs(t, x)])
+        for i, nb in enumerate(norm_bounds) if callable(nb.value)
+    ]  # fmt: skip
+    keys = [c.key for c in (*src.barriers, *src.clfs)]
+    checks += [(f"{keys[r.row]}.robust.sigma", lambda t, x, th, r=r: [r.value(t, x)])
+               for r in robust if callable(r.sigma)]  # fmt: skip
+    return checks
 
 
 def _dynamics(d: _Derivation) -> ExpressionDynamics:

@@ -28,6 +28,7 @@ class BarrierSource:
     rates: tuple[str, ...]
     class_k: str
     key: str  # where it is in the config, for messages (e.g. system.barriers.0)
+    sigma: str | float | None = None  # robust: the model error's size σ(t, x) (a cone row)
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,7 @@ class CLFSource:
     rate: str
     slack_weight: float
     key: str
+    sigma: str | float | None = None  # robust: the model error's size σ(t, x) (a cone row)
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,8 @@ class SystemSource:
     signals: tuple[str, ...] = ()  # run-time signals: inputs to the controller, after the states
     signal_values: tuple[tuple[str, str | float], ...] = ()  # (signal, s(t, x)) where given
     signals_key: str = "signals"  # the block of signal_values, for messages
+    norm_bounds: tuple[tuple[tuple[str, ...], str | float], ...] = ()  # (inputs, max) each
+    norm_bounds_key: str = "controller.input_norm_bounds"
 
 
 @dataclass

@@ -24,8 +24,9 @@ def build_scenario(config: ExperimentConfig) -> Scenario:
     """The numerical scenario of a validated config (module docstring)."""
     spec, c = config.spec, config.controller
     scenario = with_margin(spec.build(config), c.margin, c.tune_margin, c.margin_max)
-    norms = tuple((tuple(nb.inputs), nb.max) for nb in c.input_norm_bounds or ())
-    scenario = with_norm_bounds(scenario, norms)
+    if not spec.expression_bounds:  # an expression system compiles its norm bounds itself
+        norms = tuple((tuple(nb.inputs), nb.max) for nb in c.input_norm_bounds or ())
+        scenario = with_norm_bounds(scenario, norms)
     # a ScenarioWithConstants, or a plugin's spec that defines with_constants itself
     swap = getattr(spec, "with_constants", None)
     if callable(swap):

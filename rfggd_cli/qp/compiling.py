@@ -40,7 +40,7 @@ from typing import Any
 
 COMPILE_SECONDS = 20  # what the note announces (module docstring: a first run compiles ~20 s)
 NOTE = f"note: compiling the QP kernels once (about {COMPILE_SECONDS} s); later runs start at once"
-_said = False  # the note is printed once per process
+_said: set[str] = set()  # the notes printed in this process (each once)
 _ready: dict[int, Any] = {}  # the kernels (by id) found compiled or cached in this process
 
 
@@ -56,18 +56,17 @@ def is_cached(kernel: Any) -> bool:
         return True
 
 
-def note_compiling(kernel: Any) -> None:
-    """Print :data:`NOTE` on stderr if ``kernel`` is about to be compiled, once a process.
-    A kernel found compiled or cached is not looked at again (reading numba's dispatcher
-    costs 6 µs, three times the solve of a small QP)."""
-    global _said
-    if _said or _ready.get(id(kernel)) is kernel:
+def note_compiling(kernel: Any, note: str = NOTE) -> None:
+    """Print ``note`` (:data:`NOTE`: the QP kernels') on stderr if ``kernel`` is about to be
+    compiled, each note once a process. A kernel found compiled or cached is not looked at again
+    (reading numba's dispatcher costs 6 µs, three times the solve of a small QP)."""
+    if note in _said or _ready.get(id(kernel)) is kernel:
         return
     if is_cached(kernel):
         _ready[id(kernel)] = kernel  # held, so that its id is never another's
         return
-    _said = True
-    print(NOTE, file=sys.stderr, flush=True)
+    _said.add(note)
+    print(note, file=sys.stderr, flush=True)
 
 
 __all__ = ["COMPILE_SECONDS", "NOTE", "is_cached", "note_compiling"]

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rfggd_cli.qp.compiling import note_compiling
 from rfggd_cli.qp.status import QPStatus
 from rfggd_cli.socp.cones import ConeDims
 from rfggd_cli.socp.problem import SOCP
@@ -27,6 +28,9 @@ from rfggd_cli.socp.solve import _CHECK, SOCPSolution, polish, solve_socp
 
 COMPILED, CLARABEL = 0, 1
 TIGHT = 1e-12  # the compiled path's answers are kept at this residual (derivatives need them exact)
+SOCP_COMPILE_SECONDS = 10  # the interior point kernel's first compilation (empty numba cache)
+SOCP_NOTE = (f"note: compiling the SOCP kernel once (about {SOCP_COMPILE_SECONDS} s); later runs "
+             "start at once")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,7 @@ def solve_socp_batch(
     """Solve the batch: P (n, n) or (B, n, n), q (B, n), A (B, m, n), b (B, m)."""
     from rfggd_cli.socp._ipm import solve_batch
 
+    note_compiling(solve_batch, SOCP_NOTE)
     q = np.ascontiguousarray(q, dtype=float)
     B, n = q.shape
     P = np.broadcast_to(np.asarray(P, dtype=float), (B, n, n))

@@ -32,7 +32,7 @@ def kernel(index: dict | Exception, signatures: tuple = ()) -> SimpleNamespace:
 
 
 def test_the_note_is_said_once_and_only_for_a_kernel_without_cached_code(monkeypatch, capsys):
-    monkeypatch.setattr(compiling, "_said", False)
+    monkeypatch.setattr(compiling, "_said", set())
     compiling.note_compiling(kernel({"sig": "entry"}))  # cached
     compiling.note_compiling(kernel({}, signatures=("float64",)))  # compiled in this process
     compiling.note_compiling(kernel(AttributeError("another numba")))  # cannot tell: silent
@@ -43,10 +43,22 @@ def test_the_note_is_said_once_and_only_for_a_kernel_without_cached_code(monkeyp
     assert compiling.NOTE.startswith("note: compiling the QP kernels once (about ")
 
 
+def test_the_socp_kernel_has_its_own_note_said_once_beside_the_qp_one(monkeypatch, capsys):
+    from rfggd_cli.socp.batch import SOCP_NOTE
+
+    monkeypatch.setattr(compiling, "_said", set())
+    compiling.note_compiling(kernel({}))
+    compiling.note_compiling(kernel({}), SOCP_NOTE)
+    compiling.note_compiling(kernel({}), SOCP_NOTE)
+    compiling.note_compiling(kernel({}))
+    assert capsys.readouterr().err == compiling.NOTE + "\n" + SOCP_NOTE + "\n"
+    assert SOCP_NOTE.startswith("note: compiling the SOCP kernel once (about ")
+
+
 def test_a_kernel_found_cached_is_not_looked_at_again(monkeypatch):
     """SingleQP calls the kernel once a control step: reading numba's cache index each time
     cost 6 µs, three times the solve."""
-    monkeypatch.setattr(compiling, "_said", False)
+    monkeypatch.setattr(compiling, "_said", set())
     reads = []
     cached = kernel({"sig": "entry"})
     load = cached._cache._cache_file._load_index

@@ -22,7 +22,7 @@ from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.sensitivity import rollout_jacobians
 from rfggd_cli.socp import NormCone
 from tests.paths import CONFIGS
-from tests.socp.problems import RowProblem, reference_solution
+from tests.socp.problems import RowProblem, check_against_cvxpylayers, reference_solution
 
 DI = str(CONFIGS / "double_integrator.yaml")
 DISC = ["controller.input_bounds={}", "controller.input_norm_bounds=[{inputs: [ax, ay], max: 1.0}]",
@@ -175,10 +175,12 @@ DISC_CONFIG = str(CONFIGS / "double_integrator_disc.yaml")
 GROWING = ["controller.input_norm_bounds.0.max=a_max + 0.1*px"]  # a radius that moves with x
 
 
-def test_the_shipped_disc_config_every_step_against_cvxpy():
+@pytest.mark.parametrize("stride", [5, pytest.param(1, marks=pytest.mark.slow)])
+def test_the_shipped_disc_config_every_step_against_cvxpy(stride):
     """configs/double_integrator_disc.yaml (two obstacles, ‖a‖ ≤ a_max written as the constant's
-    name, so a number) at the adapted θ of its README row: every fifth of 500 steps against
-    cvxpy + Clarabel; both obstacles' rows and the disc are active on some steps."""
+    name, so a number) at the adapted θ of its README row: every fifth of 500 steps (every step
+    in ``make test-slow``) against cvxpy + Clarabel; both obstacles' rows and the disc are
+    active on some steps."""
     sc = build_scenario(load_config(DISC_CONFIG))
     (nb,) = sc.controller.norm_bounds
     assert nb.value == 1.0 and nb.name == "norm_ax_ay"
@@ -187,7 +189,7 @@ def test_the_shipped_disc_config_every_step_against_cvxpy():
     assert roll.time_to_infeasibility[0] == 500
     disc = NormCone(np.eye(3)[:2], np.zeros(2), np.zeros(3), 1.0)
     compared = 0
-    for k in range(0, 500, 5):
+    for k in range(0, 500, stride):
         t, x = roll.t[k], roll.x[k]
         G, h, _, _ = sc.controller.generic_step_data(t, x, theta[None])
         ref = reference_solution(RowProblem(sc.controller.P(), sc.controller.q(t, x)[0], G[0],
@@ -195,9 +197,24 @@ def test_the_shipped_disc_config_every_step_against_cvxpy():
         if ref.refined:
             np.testing.assert_allclose(roll.z[k, 0], ref.z, atol=1e-7, err_msg=f"step {k}")
             compared += 1
-    assert compared >= 90
+    assert compared >= 0.9 * 500 / stride
     assert roll.active[:, 0, 0].any() and roll.active[:, 0, 1].any()
     assert (np.linalg.norm(roll.z[:, 0, :2], axis=1) > 1.0 - 1e-6).sum() >= 20
+
+
+def test_gradients_of_a_shipped_disc_step_against_cvxpylayers():
+    """A step of configs/double_integrator_disc.yaml at its adapted θ where the disc and an
+    obstacle row are active: ∂(wᵀz)/∂ every datum by rfggd and by cvxpylayers."""
+    sc = build_scenario(load_config(DISC_CONFIG))
+    theta = sc.theta_from({"p1": 3.535, "p2": 1.101, "k": 1.776})
+    roll = rollout(sc, theta, 500)
+    norm = np.linalg.norm(roll.z[:, 0, :2], axis=1)
+    k = int(np.flatnonzero((norm > 1.0 - 1e-6) & roll.active[:, 0, :2].any(1))[0])
+    G, h, _, _ = sc.controller.generic_step_data(roll.t[k], roll.x[k], theta[None])
+    disc = NormCone(np.eye(3)[:2], np.zeros(2), np.zeros(3), 1.0)
+    prob = RowProblem(sc.controller.P(), sc.controller.q(roll.t[k], roll.x[k])[0], G[0], h[0],
+                      [disc])  # fmt: skip
+    assert check_against_cvxpylayers(prob, np.array([0.7, -1.0, 0.2])) > 0.0
 
 
 def test_a_radius_that_moves_with_the_state():

@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import math
 
-import cvxpy as cp
 import numpy as np
 import pytest
-import torch
 from typer.testing import CliRunner
 
 from rfggd_cli import Controller
@@ -23,10 +21,9 @@ from rfggd_cli.config import load_config, parse_config
 from rfggd_cli.policy import evaluate_policy
 from rfggd_cli.scenarios import build_scenario
 from rfggd_cli.sensitivity import rollout_jacobians
-from rfggd_cli.socp import NormCone, socp_from_rows, socp_vjp, solve_socp
-from rfggd_cli.socp.problem import row_gradients
+from rfggd_cli.socp import NormCone, socp_from_rows, solve_socp
 from tests.paths import CONFIGS
-from tests.socp.problems import RowProblem, reference_solution
+from tests.socp.problems import RowProblem, check_against_cvxpylayers, reference_solution
 
 ACC = str(CONFIGS / "acc_robust.yaml")
 runner = CliRunner()
@@ -82,16 +79,18 @@ def _rows_and_cones(sc, t, x, theta):
     return G, h, lin, cone, sigma
 
 
-def test_every_step_of_the_robust_acc_is_the_socp_cvxpy_solves(acc):
-    """Every second step of θ₀'s run, and every step of its last 20, until it fails (step 298:
-    the cone asks for more braking than |u| ≤ 1 gives), against cvxpy + Clarabel refined on
-    the active constraints; the cone holds at every step and is active on steps 290–297."""
+@pytest.mark.parametrize("stride", [2, pytest.param(1, marks=pytest.mark.slow)])
+def test_every_step_of_the_robust_acc_is_the_socp_cvxpy_solves(acc, stride):
+    """Every second step of θ₀'s run (every step in ``make test-slow``), and every step of its
+    last 20, until it fails (step 298: the cone asks for more braking than |u| ≤ 1 gives),
+    against cvxpy + Clarabel refined on the active constraints; the cone holds at every step
+    and is active on steps 290–297."""
     sc, roll = acc
     ctrl = sc.controller
     T = int(roll.time_to_infeasibility[0])
     assert T == 298
     compared = active = 0
-    for k in sorted({*range(0, T, 2), *range(T - 20, T)}):
+    for k in sorted({*range(0, T, stride), *range(T - 20, T)}):
         t, x = roll.t[k], roll.x[k, 0]
         G, h, lin, cone, sigma = _rows_and_cones(sc, t, x, sc.theta0)
         ref = reference_solution(RowProblem(ctrl.P(), ctrl.q(t, x[None])[0], G[lin], h[lin],
@@ -102,44 +101,22 @@ def test_every_step_of_the_robust_acc_is_the_socp_cvxpy_solves(acc):
         if ref.refined:
             np.testing.assert_allclose(z, ref.z, atol=1e-7, err_msg=f"step {k}")
             compared += 1
-    assert compared >= 150 and active == 8
+    assert compared >= 0.95 * len({*range(0, T, stride), *range(T - 20, T)}) and active == 8
 
 
 def test_gradients_of_a_robust_acc_step_against_cvxpylayers(acc):
     """∂(wᵀz)/∂(q, G, h, the cone's F, g, c, d) of step 294 (the cone active), by rfggd's
     conic KKT derivative and by cvxpylayers (diffcp with Clarabel)."""
-    from cvxpylayers.torch import CvxpyLayer
-
     sc, roll = acc
     ctrl = sc.controller
     k = 294
     t, x = roll.t[k], roll.x[k, 0]
     assert roll.active[k, 0, 0]
     G, h, lin, cone, _ = _rows_and_cones(sc, t, x, sc.theta0)
-    P, q = ctrl.P(), ctrl.q(t, x[None])[0]
-    prob = socp_from_rows(P, q, G[lin], h[lin], [cone])
-    sol = solve_socp(prob)
-    np.testing.assert_allclose(sol.z, roll.z[k, 0], atol=1e-9)
-    w = np.array([1.0, -0.3])
-    ours = socp_vjp(prob, sol, w)
-    rows = row_gradients(prob, ours.A, ours.b)
-    n, p = ctrl.n_z, lin.size
-    z = cp.Variable(n)
-    qp, Gp, hp = cp.Parameter(n), cp.Parameter((p, n)), cp.Parameter(p)
-    Fp, gp, cp_, dp = cp.Parameter((2, n)), cp.Parameter(2), cp.Parameter(n), cp.Parameter()
-    problem = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(P)) + qp @ z),
-                         [Gp @ z <= hp, cp.norm(Fp @ z + gp) <= cp_ @ z + dp])  # fmt: skip
-    layer = CvxpyLayer(problem, parameters=[qp, Gp, hp, Fp, gp, cp_, dp], variables=[z])
-    values = (q, G[lin], h[lin], cone.F, cone.g, cone.c, cone.d)
-    params = [torch.tensor(np.asarray(v, dtype=float), requires_grad=True) for v in values]
-    (zr,) = layer(*params, solver_args={"solve_method": "Clarabel"})
-    np.testing.assert_allclose(sol.z, zr.detach().numpy(), atol=1e-5)
-    grads = torch.autograd.grad((torch.tensor(w) * zr).sum(), params)
-    mine = [ours.q, rows.G, rows.h, *(getattr(rows.cones[0], f) for f in "Fgcd")]
-    for name, a, b in zip(["q", "G", "h", "F", "g", "c", "d"], mine, grads, strict=True):
-        b = b.numpy()
-        np.testing.assert_allclose(np.asarray(a, dtype=float), b, atol=1e-4 * (1 + np.abs(b).max()),
-                                   err_msg=name)  # fmt: skip
+    prob = RowProblem(ctrl.P(), ctrl.q(t, x[None])[0], G[lin], h[lin], [cone])
+    assert solve_socp(socp_from_rows(prob.P, prob.q, prob.G, prob.h, prob.cones)).z == \
+        pytest.approx(roll.z[k, 0], abs=1e-9)  # fmt: skip
+    assert check_against_cvxpylayers(prob, np.array([1.0, -0.3])) > 0.0
 
 
 def test_rollout_sensitivities_through_the_robust_cone_against_differences(acc):
@@ -247,3 +224,37 @@ def test_rfggd_makes_the_robust_acc_feasible():
     result = run_experiment(cfg)
     assert result.metrics["initial_time_to_infeasibility"] == 298
     assert result.metrics["time_to_infeasibility"] == 1000 and result.metrics["feasible"]
+
+
+def test_a_sweep_and_black_box_methods_run_on_the_robust_acc(tmp_path):
+    """`rfggd sweep` (each cell's time to infeasibility its own rollout's) and `rfggd compare
+    --methods` on the robust barrier's SOCP controller."""
+    short = ["--set", "steps=320", "--set", "uncertainty.samples=2"]
+    axes = "sweep.axes={alpha: {values: [0.5, 5.0]}, k: {values: [0.0, 5.0]}}"
+    res = runner.invoke(app, ["sweep", ACC, *short, "--set", axes, "--out", str(tmp_path / "s"),
+                              "-q"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    cells = np.genfromtxt(tmp_path / "s" / "heatmap.csv", delimiter=",", names=True)
+    steps = cells["time_to_infeasibility"]
+    assert (steps == 320).any() and (steps < 320).any()  # α = 5, k = 5 fails at 298
+    for cell in cells:
+        params = f"controller.params={{alpha: {cell['alpha']}, k: {cell['k']}}}"
+        sc = build_scenario(load_config(ACC, ["steps=320", params]))
+        assert cell["time_to_infeasibility"] == rollout(sc, sc.theta0, 320).time_to_infeasibility[0]
+    res = runner.invoke(app, ["compare", ACC, *short, "--methods", "constant,random", "--budget",
+                              "3", "--seeds", "1", "--out", str(tmp_path / "c"), "-q"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+
+
+def test_a_robust_clf_row_covers_its_error_with_its_slack():
+    """`system.clfs.0.robust`: the CLF row V̇ + kV − δ ≤ −σ‖(1, u)‖, its slack δ grown to
+    cover the cone (the row's margin is σ‖(1, u)‖ where the CLF binds); the barrier plain."""
+    sc = build_scenario(load_config(ACC, ["system.barriers.0.robust=null",
+                                          "system.clfs.0.robust={sigma: 0.5}"]))  # fmt: skip
+    (rr,) = sc.controller.robust
+    assert (rr.row, rr.name) == (1, "clf_speed")
+    roll = rollout(sc, sc.theta_from({"alpha": 0.5, "k": 1.0}), 200)
+    assert roll.time_to_infeasibility[0] == 200
+    cover = 0.5 * np.hypot(1.0, roll.z[:, 0, 0])
+    margin = roll.margins[:, 0, 1]
+    assert (margin >= cover - 1e-9).all() and np.isclose(margin, cover, atol=1e-7).sum() >= 100

@@ -149,3 +149,40 @@ def _refine(prob: RowProblem, z0: np.ndarray) -> np.ndarray | None:
         and all(np.linalg.norm(c.F @ zz + c.g) <= c.c @ zz + c.d + 1e-11 for c in prob.cones)
     )
     return zz if ok else None
+
+
+def check_against_cvxpylayers(prob: RowProblem, w: np.ndarray) -> float:
+    """∂(wᵀz)/∂(q, G, h, the one cone's F, g, c, d) of ``prob`` by rfggd (solve_socp, socp_vjp)
+    and by cvxpylayers (diffcp with Clarabel inside), asserted equal to 1e-4 of each gradient's
+    size (cvxpylayers' unpolished answer, tests/socp/test_derivative.py); returns the largest
+    difference."""
+    import torch
+    from cvxpylayers.torch import CvxpyLayer
+
+    from rfggd_cli.socp import socp_from_rows, socp_vjp, solve_socp
+    from rfggd_cli.socp.problem import row_gradients
+
+    (cone,) = prob.cones
+    socp = socp_from_rows(prob.P, prob.q, prob.G, prob.h, [cone])
+    sol = solve_socp(socp)
+    ours = socp_vjp(socp, sol, w)
+    rows = row_gradients(socp, ours.A, ours.b)
+    (n,), (p, _), k = prob.q.shape, prob.G.shape, cone.F.shape[0]
+    z = cp.Variable(n)
+    qp, Gp, hp = cp.Parameter(n), cp.Parameter((p, n)), cp.Parameter(p)
+    Fp, gp, cp_, dp = cp.Parameter((k, n)), cp.Parameter(k), cp.Parameter(n), cp.Parameter()
+    objective = cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(prob.P)) + qp @ z)
+    problem = cp.Problem(objective, [Gp @ z <= hp, cp.norm(Fp @ z + gp) <= cp_ @ z + dp])
+    layer = CvxpyLayer(problem, parameters=[qp, Gp, hp, Fp, gp, cp_, dp], variables=[z])
+    values = (prob.q, prob.G, prob.h, cone.F, cone.g, cone.c, cone.d)
+    params = [torch.tensor(np.asarray(v, dtype=float), requires_grad=True) for v in values]
+    (zr,) = layer(*params, solver_args={"solve_method": "Clarabel"})
+    np.testing.assert_allclose(sol.z, zr.detach().numpy(), atol=1e-5)
+    grads = torch.autograd.grad((torch.tensor(w) * zr).sum(), params)
+    mine = [ours.q, rows.G, rows.h, *(getattr(rows.cones[0], f) for f in "Fgcd")]
+    worst = 0.0
+    for name, a, b in zip(["q", "G", "h", "F", "g", "c", "d"], mine, grads, strict=True):
+        a, b = np.asarray(a, dtype=float), b.numpy()
+        np.testing.assert_allclose(a, b, atol=1e-4 * (1 + np.abs(b).max()), err_msg=name)
+        worst = max(worst, float(np.abs(a - b).max()))
+    return worst

@@ -75,6 +75,7 @@ _LEGACY_ARTIFACTS = (
     "robustness.csv",
     "robustness.png",
     "robust_iterations.csv",
+    "scene.png",
 )
 # the temporary files of rfggd's atomic writes (tempfile.mkstemp: 8 random characters)
 _TEMP_FILE = re.compile(rf"^{re.escape(TMP_PREFIX)}(probe-)?[a-z0-9_]{{8}}(-.+)?$")

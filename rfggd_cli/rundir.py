@@ -75,6 +75,7 @@ FIGURE_FILES = (
     "follow.gif",
     "compare_panels.png",
     "compare_follow.gif",
+    "scene.png",
 )
 WRITTEN_FILES = (
     CONFIG, METRICS, INTERRUPTED, TRAJECTORY, TRAJECTORY_INITIAL, ITERATIONS, HEATMAP,

@@ -13,6 +13,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -38,7 +39,7 @@ def test_every_shipped_config_and_figure_family_is_covered(shipped_runs: dict) -
     assert written == {
         "heatmap.png", "iterates.png", "tti_vs_iteration.png", "trajectory.png",
         "barriers.png", "bounds.png", "best_so_far.png", "leader_follower.png",
-        "compare_panels.png", "follow.gif", "compare_follow.gif", "robustness.png",
+        "compare_panels.png", "follow.gif", "compare_follow.gif", "robustness.png", "scene.png",
     }  # fmt: skip
     # the generic figures are drawn for the scenarios without figures of their own
     for name in ("car_system_run", "lfs_run", "acc_run", "di_run"):
@@ -207,3 +208,20 @@ def test_plot_redraw_equals_what_the_run_drew(
     for figure, original in run["drawn"].items():
         fig.assert_same_drawing(drawn(run_dir / figure), original, f"{name}/{figure}")
         assert (run_dir / figure).read_bytes() == run["bytes"][figure], (name, figure)
+
+
+def test_every_planar_shipped_config_draws_its_scene(shipped_runs: dict) -> None:
+    """scene.png for the configs with a plane (the double integrators, the leader-follower as
+    expressions, with heading arrows), none for the others; its path is the run's positions."""
+    planar = {"di_run", "di_adapt", "di_disc_run", "lfs_run"}
+    assert {n for n, run in shipped_runs.items() if "scene.png" in run["drawn"]} == planar
+    for name in planar:
+        run = shipped_runs[name]
+        ax = run["drawn"]["scene.png"]["axes"][0]
+        x, y = ("x", "y") if name == "lfs_run" else ("px", "py")
+        table = np.genfromtxt(run["dir"] / "trajectory.csv", delimiter=",", names=True)
+        ok = np.isfinite(table[x]) & np.isfinite(table[y])
+        (path,) = [c for c in ax["collections"] if c["type"] == "LineCollection"]
+        starts = np.array([s[0] for s in path["segments"]])
+        np.testing.assert_allclose(starts, np.column_stack([table[x][ok], table[y][ok]])[:-1])
+        assert any(c["type"] == "Quiver" for c in ax["collections"]) == (name == "lfs_run")

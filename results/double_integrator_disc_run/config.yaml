@@ -62,6 +62,9 @@ system:
   cost: ax**2 + ay**2
   reward: -sqrt((px - gx)**2 + (py - gy)**2)
   signals: []
+  plane:
+    x: px
+    y: py
 controller:
   params:
     p1: 10.0

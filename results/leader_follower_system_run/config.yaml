@@ -64,6 +64,11 @@ system:
     slack_weight: 100.0
   cost: v**2 + omega**2
   reward: -log(exp(-10*h1) + exp(-10*h2) + exp(-10*h3))/10
+  signals: []
+  plane:
+    x: x
+    y: y
+    heading: psi
 controller:
   params:
     alpha1: 0.15
@@ -84,6 +89,7 @@ adaptation:
   starts: 64
   refine: 3
   max_updates_per_step: 10
+  replan_every: 1
   trust_radius: 0.05
   trust_radius_min: 0.001
   trust_radius_max: 1.0

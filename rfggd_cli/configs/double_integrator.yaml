@@ -11,6 +11,7 @@ system:
   inputs: [ax, ay]                  # m/s^2
   constants: {cx: 4.0, cy: 0.3, r: 1.0, gx: 8.0, gy: 0.0}   # obstacle centre, radius, goal (m)
   x0: [0.0, 0.0, 0.0, 0.0]
+  plane: {x: px, y: py}            # the scene figure's plane (scene.png)
   f: [vx, vy, "0", "0"]
   g: [["0", "0"], ["0", "0"], ["1", "0"], ["0", "1"]]
   barriers:

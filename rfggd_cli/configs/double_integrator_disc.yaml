@@ -14,6 +14,7 @@ system:
   constants: {cx: 4.0, cy: 0.3, r: 1.0, dx: 6.5, dy: -0.6, rd: 0.6, gx: 8.0, gy: 0.0,
               a_max: 1.0}           # obstacle centres and radii, goal (m); a_max (m/s^2)
   x0: [0.0, 0.0, 0.0, 0.0]
+  plane: {x: px, y: py}            # the scene figure's plane (scene.png)
   f: [vx, vy, "0", "0"]
   g: [["0", "0"], ["0", "0"], ["1", "0"], ["0", "1"]]
   barriers:

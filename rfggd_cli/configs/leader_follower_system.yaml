@@ -16,6 +16,7 @@ system:
     s_min: 0.3                # m
     s_max: 3.0                # m
   x0: [0.0, 0.2, 0.0, 1.0, 0.0]
+  plane: {x: x, y: y, heading: psi}   # the scene figure's plane (scene.png)
   f: ["0", "0", "0", "leader_speed_x", "leader_amplitude_y*sin(2*pi*leader_frequency*t)"]
   g:
     - ["cos(psi)", "0"]

@@ -28,12 +28,19 @@ from matplotlib.ticker import FixedLocator
 
 
 def describe_figure(fig: Figure) -> dict[str, Any]:
-    """The plain data of a rendered figure: size (inches), suptitle and every axes."""
+    """The plain data of a rendered figure: size (inches), suptitle, every axes and the labels
+    of each figure-level legend."""
     return {
         "size": tuple(float(v) for v in fig.get_size_inches()),
         "suptitle": fig.get_suptitle() or None,
-        "axes": [describe_axes(ax) for ax in fig.axes],
+        "axes": [describe_axes(ax) for ax in _every_axes(fig)],
+        "legends": [[t.get_text() for t in legend.get_texts()] for legend in fig.legends],
     }
+
+
+def _every_axes(fig: Figure) -> list[Axes]:
+    """The figure's axes, each followed by its inset axes (a colour bar inset in a scene)."""
+    return [a for ax in fig.axes for a in (ax, *ax.child_axes)]
 
 
 def describe_axes(ax: Axes) -> dict[str, Any]:

@@ -17,6 +17,8 @@ bound rows                    constraints of the failing steps (:mod:`rfggd_cli.
                               the budget (:mod:`rfggd_cli.plots.methods`)
 ``robustness.csv``            ``robustness.png``: CDFs of the times to infeasibility and to
                               unsafety on Monte Carlo samples (:mod:`rfggd_cli.plots.robustness`)
+``trajectory.csv`` of a       ``scene.png``: the path in the plane with the obstacles and the
+scenario with a scene         goal (``system.plane``; :mod:`rfggd_cli.plots.scene`)
 ============================  =========================================================
 
 The scenario is read from ``metrics.json`` (or, for a directory without one, from its
@@ -42,6 +44,7 @@ from rfggd_cli.plots.iterates import redraw_iterates, redraw_tti
 from rfggd_cli.plots.methods import redraw_best_so_far
 from rfggd_cli.plots.read import read_metrics
 from rfggd_cli.plots.robustness import redraw_robustness
+from rfggd_cli.plots.scene import redraw_scene
 from rfggd_cli.plots.trajectory import redraw_generic
 from rfggd_cli.rundir import (
     BEST_SO_FAR,
@@ -112,6 +115,7 @@ FIGURES = (
     FigureRule((TRAJECTORY,), redraw_bounds),
     FigureRule((BEST_SO_FAR,), redraw_best_so_far),
     FigureRule((ROBUSTNESS,), redraw_robustness),
+    FigureRule((TRAJECTORY,), redraw_scene, reads=(TRAJECTORY_INITIAL,)),
 )
 
 

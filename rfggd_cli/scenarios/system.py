@@ -179,8 +179,18 @@ def build(config: ExperimentConfig) -> Scenario:
             "plant_states": tuple(block.states),
             "signals": tuple(block.signals),
             "signals_of_t": system.of_time,
+            **_scene(block),
         },
     )
+
+
+def _scene(block: SystemConfig) -> dict[str, Any]:
+    """``{"scene": …}`` for a block with a plane (:mod:`rfggd_cli.control.scene`), else {}."""
+    if block.plane is None:
+        return {}
+    from rfggd_cli.control.scene import scene_of  # sympy: with a compiled system
+
+    return {"scene": scene_of(block)}
 
 
 class SystemSpec(ScenarioWithConstants):

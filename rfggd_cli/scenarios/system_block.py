@@ -9,13 +9,15 @@ import unicodedata
 from collections.abc import Mapping
 from typing import Annotated, Literal
 
-from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr
+from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr, model_validator
 
 from rfggd_cli.config.base import ConfigModel, Expression
 from rfggd_cli.control.certificates import CLASS_K
+from rfggd_cli.errors import suggest
 
 Expr = Expression  # the text of an expression, or a number
 Name = Annotated[StrictStr, Field(min_length=1, max_length=64)]
+Number = StrictFloat | StrictInt
 
 
 class RobustConfig(ConfigModel):
@@ -23,6 +25,33 @@ class RobustConfig(ConfigModel):
     h_G − G z ≥ σ ‖(1, u)‖₂ (a second-order cone; :mod:`rfggd_cli.control.cbf_clf_qp`)."""
 
     sigma: Expr
+
+
+class DrawConfig(ConfigModel):
+    """``draw:``: how the scene figure draws a barrier whose h is not a disc or a half-plane in
+    the plane (:mod:`rfggd_cli.control.scene`): ``disc: [cx, cy, r]`` (an obstacle),
+    ``half_plane: [nx, ny, d]`` (safe where nx·x + ny·y + d ≥ 0) or ``hide: true``."""
+
+    disc: tuple[Number, Number, PositiveFloat] | None = None  # cx, cy, r
+    half_plane: tuple[Number, Number, Number] | None = None  # nx, ny, d
+    hide: bool = False
+
+    @model_validator(mode="after")
+    def _one(self) -> DrawConfig:
+        given = [k for k in ("disc", "half_plane") if getattr(self, k) is not None]
+        given += ["hide"] if self.hide else []
+        if len(given) != 1:
+            raise ValueError(f"expected one of disc, half_plane, hide, got {given or 'none'}")
+        return self
+
+
+class PlaneConfig(ConfigModel):
+    """``plane: {x, y, heading}``: the states that are a position in the plane (and a heading
+    angle in radians), for the scene figure (``scene.png``, :mod:`rfggd_cli.plots.scene`)."""
+
+    x: Name
+    y: Name
+    heading: Name | None = None
 
 
 class BarrierConfig(ConfigModel):
@@ -33,6 +62,7 @@ class BarrierConfig(ConfigModel):
     rate: Name | Annotated[list[Name], Field(min_length=1)]
     class_k: Literal[CLASS_K] = "linear"  # type: ignore[valid-type]
     robust: RobustConfig | None = None  # unset: not in the dumped config
+    draw: DrawConfig | None = None  # the scene figure's shape, where h's own is not found
 
     @property
     def rates(self) -> tuple[str, ...]:
@@ -64,6 +94,7 @@ class SystemConfig(ConfigModel):
     cost: Expr | None = None
     reward: Expr | None = None
     signals: list[Name] = Field(default_factory=list)  # run-time signals (module docstring)
+    plane: PlaneConfig | None = None  # the scene figure's plane (unset: no scene)
 
     def rate_names(self) -> list[str]:
         """Parameter names in the order they first appear (barriers, then CLFs)."""
@@ -118,7 +149,23 @@ def structure_problems(block: SystemConfig) -> list[str]:
                 f"{key}: rate {name!r} is also the name of one of the {declared[name]}; a rate "
                 "needs a name of its own (the rows would read ambiguously)"
             )
-    return problems
+    return problems + _plane_problems(block)
+
+
+def _plane_problems(block: SystemConfig) -> list[str]:
+    """``plane:`` names two distinct states (and a heading state)."""
+    plane = block.plane
+    if plane is None:
+        return []
+    out = []
+    for key in ("x", "y", "heading"):
+        name = getattr(plane, key)
+        if name is not None and name not in block.states:
+            out.append(f"plane.{key}: {name!r} is not a state (the states: "
+                       f"{', '.join(block.states)}){suggest(name, block.states)}")  # fmt: skip
+    if plane.x == plane.y:
+        out.append(f"plane.y: expected a state other than plane.x ({plane.x!r})")
+    return out
 
 
 def _declared_name_problem(name: str, declared: Mapping[str, str]) -> str | None:
@@ -156,5 +203,5 @@ def _mathtext_problems(text: str) -> list[str]:
     return []
 
 
-__all__ = ["BarrierConfig", "CLFConfig", "Expr", "Name", "RobustConfig", "SystemConfig",
-           "structure_problems"]  # fmt: skip
+__all__ = ["BarrierConfig", "CLFConfig", "DrawConfig", "Expr", "Name", "PlaneConfig",
+           "RobustConfig", "SystemConfig", "structure_problems"]  # fmt: skip

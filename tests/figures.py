@@ -733,8 +733,13 @@ def check_bounds(run_dir: Path) -> dict[str, Any]:
             if column == f"margin_{name}{side}" and name in tab and name not in inputs:
                 inputs.append(name)
     axes = plot_axes(d)
-    assert len(axes) == len(inputs) + 1
-    assert axes[0]["title"].startswith("inputs, bounds and limiting constraints")
+    iterations = run_dir / "iterations.csv"
+    cells = [*tab.get("limiting", ()), *tab.get("lookahead_limiting", ())]
+    cells += list(table(iterations)["limiting"]) if iterations.is_file() else []
+    limited = any(n for cell in cells for n in cell.split(";"))
+    assert len(axes) == len(inputs) + limited
+    what = "inputs, bounds and limiting constraints" if limited else "inputs and bounds"
+    assert axes[0]["title"].startswith(what)
     for ax, name in zip(axes, inputs, strict=False):
         u = num(tab, name)
         assert ax["ylabel"] == name
@@ -752,6 +757,9 @@ def check_bounds(run_dir: Path) -> dict[str, Any]:
                 assert marks[0]["marker"] == "|"
             else:
                 assert not marks
+    if not limited:  # nothing limited anything: no empty panel
+        assert axes[-1]["ylabel"] == inputs[-1] and axes[-1]["xlabel"] == "time t (s)"
+        return d
     limit = axes[-1]
     assert (limit["xlabel"], limit["ylabel"]) == ("time t (s)", "limiting rows")
     assert limit["yticks"]["labels"] == rows
@@ -761,7 +769,6 @@ def check_bounds(run_dir: Path) -> dict[str, Any]:
     marks = [ln for ln in marks if ln["label"] != "the run's failing step"]
     expected = []
     dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
-    iterations = run_dir / "iterations.csv"
     if iterations.is_file():
         it = table(iterations)
         T = num(it, "time_to_infeasibility")

@@ -8,7 +8,9 @@ bounds were active, and which constraints limited the failing steps.
   adaptation (``iterations.csv``) every candidate that failed is a marker at (its failing step,
   each of its limiting rows), coloured by iteration; for an online run, every control step whose
   look-ahead was infeasible is a marker at (that step, each limiting row of its look-ahead);
-  the run's own failing step (if any) is a black cross on its limiting rows.
+  the run's own failing step (if any) is a black cross on its limiting rows. A run where none
+  of these names a row (feasible throughout, no candidate failed) has no such panel, and its
+  title says "inputs and bounds".
 
 Drawn for every scenario whose trajectory has bound rows (``margin_<input>_max``/``_min``).
 """
@@ -51,15 +53,17 @@ def plot_bounds(
     out: Path,
     *,
     iterations_csv: Path | None = None,
-    title: str | None = None,
+    heading: str | None = None,
 ) -> Path:
-    """The figure of the module docstring; returns ``out``."""
+    """The figure of the module docstring (``heading``: the run's title, after what it shows);
+    returns ``out``."""
     trajectory_csv, out = Path(trajectory_csv), Path(out)
     table = read_csv(trajectory_csv)
     inputs = bounded_inputs(table)
     t = csv_column(table, "t")
     rows = [c.removeprefix("margin_") for c in table if c.startswith("margin_")]
-    n = len(inputs) + 1
+    limited = _limited(table, iterations_csv)
+    n = len(inputs) + limited
     with png_figure(out, nrows=n, figsize=(6.4, PANEL_HEIGHT * n + 0.6)) as (_, axes):
         axes = np.atleast_1d(axes)
         for ax, name in zip(axes, inputs, strict=False):
@@ -81,15 +85,28 @@ def plot_bounds(
             ax.set(ylabel=name)
             grid_lines(ax)
             ax.legend(loc="best", ncols=2)
-        limit_ax = axes[-1]
-        index = {name: i for i, name in enumerate(rows)}
-        _draw_limiting(limit_ax, table, t, index, iterations_csv)
-        limit_ax.set_yticks(range(len(rows)), rows)
-        limit_ax.set_ylim(-0.5, len(rows) - 0.5)
-        limit_ax.set(xlabel="time t (s)", ylabel="limiting rows")
-        grid_lines(limit_ax)
-        axes[0].set_title(title or "inputs, bounds and limiting constraints")
+        if limited:
+            limit_ax = axes[-1]
+            index = {name: i for i, name in enumerate(rows)}
+            _draw_limiting(limit_ax, table, t, index, iterations_csv)
+            limit_ax.set_yticks(range(len(rows)), rows)
+            limit_ax.set_ylim(-0.5, len(rows) - 0.5)
+            limit_ax.set(xlabel="time t (s)", ylabel="limiting rows")
+            grid_lines(limit_ax)
+        else:
+            axes[-1].set(xlabel="time t (s)")
+        what = "inputs, bounds and limiting constraints" if limited else "inputs and bounds"
+        axes[0].set_title(f"{what}, {heading}" if heading else what)
     return out
+
+
+def _limited(table: Mapping[str, Sequence[str]], iterations_csv: Path | None) -> bool:
+    """Whether the limiting panel has anything to show: a limiting row of a failed candidate
+    (iterations.csv), of an infeasible look-ahead, or of the run's failing step."""
+    cells = list(table.get("limiting", ())) + list(table.get("lookahead_limiting", ()))
+    if iterations_csv is not None and Path(iterations_csv).is_file():
+        cells += list(read_csv(Path(iterations_csv)).get("limiting", ()))
+    return any(_limits(cells))
 
 
 def _draw_limiting(
@@ -141,6 +158,6 @@ def redraw_bounds(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
             trajectory,
             run_dir / "bounds.png",
             iterations_csv=iterations if iterations.is_file() else None,
-            title=f"inputs, bounds and limiting constraints, {heading}" if heading else None,
+            heading=heading or None,
         )
     ]

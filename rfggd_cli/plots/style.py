@@ -52,6 +52,15 @@ RC = {
     "legend.framealpha": 0.85,
 }
 LINE_STYLES = ("-", "--", ":")
+ROW_MARKERS = ("None", "o", "s", "^", "v", "D", "P", "X")  # a round of line styles each
+
+
+def row_style(k: int) -> tuple[str, str]:
+    """(line style, marker) of the k-th series of one colour: the three line styles, then the
+    same with a marker, one marker per round, so that 24 series of a colour stay distinct."""
+    return LINE_STYLES[k % len(LINE_STYLES)], ROW_MARKERS[
+        (k // len(LINE_STYLES)) % len(ROW_MARKERS)
+    ]
 
 
 def save_png(fig: Figure, out: Path) -> None:
@@ -126,11 +135,15 @@ def cycle_colour(index: int) -> str:
 
 
 def run_title(metrics: Mapping[str, Any], *, exclude: Sequence[str] = ()) -> str:
-    """ "car, c = 0.3, x₀ = 0.5": the scenario (``info.name`` if it has one) and the constants
+    """ "car, c = 0.3, x₀ = 0.5": the scenario (``info.name`` if it has one; a module scenario
+    ``pkg.pendulum:SCENARIO`` by its module's name, ``pendulum``) and the constants
     its ``info.title`` names (``{info key: symbol}``), except those a sweep varies
     (``exclude``: axis names)."""
     info = metrics.get("info") or {}
     scenario = str(info.get("name") or metrics.get("scenario") or "")
+    if ":" in scenario:  # a module scenario, "pkg.pendulum:SCENARIO": its module's name
+        scenario = scenario.rsplit(":", 1)[0].replace("\\", "/").rsplit("/", 1)[-1]
+        scenario = scenario.removesuffix(".py").rsplit(".", 1)[-1]
     skipped = {name.rsplit(".", 1)[-1] for name in exclude}
     parts = [scenario] if scenario else []
     symbols = info.get("title") if isinstance(info.get("title"), Mapping) else {}

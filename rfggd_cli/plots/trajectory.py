@@ -26,7 +26,7 @@ from matplotlib.axes import Axes
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.plots.read import csv_column, flags, horizon_files, require
-from rfggd_cli.plots.style import LINE_STYLES, cycle_colour, grid_lines, png_figure, run_title
+from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure, row_style, run_title
 from rfggd_cli.rundir import TRAJECTORY, TRAJECTORY_INITIAL
 
 ACTIVE_MARGIN = 1e-9  # a bound row with a margin at most this is active
@@ -127,7 +127,9 @@ def plot_barriers(
     title: str | None = None,
 ) -> Path:
     """Barrier/Lyapunov values (top) and QP row margins (bottom) against time, one colour per
-    labelled run and one line style per certificate (top) or row (bottom); returns ``out``."""
+    labelled run and one line style per certificate (top) or row (bottom) (with one run, a
+    colour per row; :func:`~rfggd_cli.plots.style.row_style` keeps every series distinct);
+    returns ``out``."""
     out = Path(out)
     runs = []
     for label, path in traj_paths:
@@ -142,18 +144,21 @@ def plot_barriers(
             names = [c for c in (certificates or _inferred(table)) if c in table]
             margins = [c for c in table if c.startswith("margin_")]
             for k, name in enumerate(names):
-                style = LINE_STYLES[k % len(LINE_STYLES)] if colour else "-"
+                style, marker = row_style(k if colour else k // 10)
                 shown = name if len(runs) == 1 else f"{label}: {name}"
                 top.plot(
                     t,
                     csv_column(table, name),
                     color=colour or cycle_colour(k),
                     linestyle=style,
+                    marker=marker,
+                    markevery=max(1, t.size // 12),
+                    markersize=3.5,
                     linewidth=1.1,
                     label=shown,
                 )
             for k, name in enumerate(margins):
-                style = LINE_STYLES[k % len(LINE_STYLES)] if colour else "-"
+                style, marker = row_style(k if colour else k // 10)
                 shown = name.removeprefix("margin_")
                 shown = shown if len(runs) == 1 else f"{label}: {shown}"
                 bottom.plot(
@@ -161,6 +166,9 @@ def plot_barriers(
                     csv_column(table, name),
                     color=colour or cycle_colour(k),
                     linestyle=style,
+                    marker=marker,
+                    markevery=max(1, t.size // 12),
+                    markersize=3.5,
                     linewidth=1.0,
                     label=shown,
                 )

@@ -202,6 +202,11 @@ def test_validate_prints_the_robust_cone():
         (["system.barriers.0.robust.sigma=1/(v - v)"],
          "error: system.barriers.0.robust.sigma: is not a finite real number: it contains a "
          "division by zero, e.g. 1/0 or log(0)"),
+        (["system.barriers.0.robust.sigma=-1"],
+         "error: system.barriers.0.robust.sigma: expected a size of the error, ≥ 0, got -1"),
+        (["system.barriers.0.robust.sigma=.inf"],
+         "error: system.barriers.0.robust.sigma: expected a finite number or an expression, got "
+         "inf"),
         (["system.barriers.0.robust={sigma: 1, scale: 2}"],
          "error: system.barriers.0.robust.scale: unknown key"),
         (["system.clfs.0.robust.sigma=__import__('os')"],

@@ -169,3 +169,18 @@ def test_a_half_plane_is_shaded_on_its_unsafe_side_and_obstacles_differ_in_colou
     assert (v[:, 0] <= x1 + 1e-9).all()
     assert (y0 - 1e-9 <= v[:, 1]).all() and (v[:, 1] <= y1 + 1e-9).all()
     assert wall["facecolor"] != arena["facecolor"] and arena["facecolor"][3] == 0.0  # outline only
+
+
+def test_a_declared_shape_beyond_floating_point_leaves_the_figure_to_the_path(tmp_path):
+    """A hostile ``draw:`` (a disc of radius 1e308 at x = 1e308) is data the figure cannot
+    frame: before, the run failed drawing (figure size NaN, the directory INTERRUPTED); now the
+    shape is left out and the scene frames the path."""
+    out = tmp_path / "run"
+    res = runner.invoke(app, ["run", str(CONFIGS / "double_integrator.yaml"), "--set",
+                              "system.barriers.0.draw={disc: [1e308, 0, 1e308]}", "--set",
+                              "adaptation.method=none", "--set", "steps=20", "--out", str(out),
+                              "-q"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    ax = drawn(out / "scene.png")["axes"][0]
+    assert not ax["patches"] and np.isfinite([*ax["xlim"], *ax["ylim"]]).all()
+    assert not (out / "INTERRUPTED").exists()

@@ -57,7 +57,7 @@ def plot_scene(
     t = csv_column(table, "t")
     ok = np.isfinite(x) & np.isfinite(y)
     obstacles = [(str(o.get("name", f"barrier {k}")), o)
-                 for k, o in enumerate(scene.get("obstacles") or ())]  # fmt: skip
+                 for k, o in enumerate(scene.get("obstacles") or ()) if _drawable(o)]  # fmt: skip
     first = None
     if initial is not None:
         first = read_csv(initial)
@@ -101,10 +101,30 @@ def _extent(x: np.ndarray, y: np.ndarray, first: tuple | None, obstacles: list,
     if goal is not None:
         xs.append(np.array([goal[0]]))
         ys.append(np.array([goal[1]]))
-    allx, ally = np.concatenate(xs), np.concatenate(ys)
-    lo, hi = np.array([allx.min(), ally.min()]), np.array([allx.max(), ally.max()])
-    pad = PAD * max(float((hi - lo).max()), 1e-9)
-    return lo - pad, hi + pad
+    for candidates in ((xs, ys), (xs[:1], ys[:1])):  # everything; else the path alone
+        allx, ally = np.concatenate(candidates[0]), np.concatenate(candidates[1])
+        if not allx.size:
+            break
+        lo, hi = np.array([allx.min(), ally.min()]), np.array([allx.max(), ally.max()])
+        with np.errstate(over="ignore", invalid="ignore"):
+            pad = PAD * max(float((hi - lo).max()), 1e-9)
+            corners = np.concatenate([lo - pad, hi + pad, hi - lo + 2 * pad])
+        if np.isfinite(corners).all():
+            return lo - pad, hi + pad
+    return np.array([-1.0, -1.0]), np.array([1.0, 1.0])  # nothing finite to frame
+
+
+def _drawable(obstacle: Mapping[str, Any]) -> bool:
+    """Whether an obstacle's numbers make a shape in finite limits (a scene is data: a declared
+    disc of radius 1e308 is refused here, not by the figure's renderer)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if obstacle.get("kind") == "half_plane":
+            n = np.asarray(obstacle.get("normal", ()), dtype=float)
+            d = float(obstacle.get("offset", np.nan))
+            return n.shape == (2,) and bool(np.isfinite([*n, d]).all() and n.any())
+        (cx, cy), r = obstacle["centre"], float(obstacle["radius"])
+        corners = np.array([cx - r, cx + r, cy - r, cy + r, 4 * r])
+        return bool(np.isfinite(corners).all() and r > 0)
 
 
 def _figsize(lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:

@@ -7,9 +7,17 @@ from __future__ import annotations
 import re
 import unicodedata
 from collections.abc import Mapping
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, PositiveFloat, StrictFloat, StrictInt, StrictStr, model_validator
+from pydantic import (
+    Field,
+    PositiveFloat,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    field_validator,
+    model_validator,
+)
 
 from rfggd_cli.config.base import ConfigModel, Expression
 from rfggd_cli.control.certificates import CLASS_K
@@ -25,6 +33,13 @@ class RobustConfig(ConfigModel):
     h_G − G z ≥ σ ‖(1, u)‖₂ (a second-order cone; :mod:`rfggd_cli.control.cbf_clf_qp`)."""
 
     sigma: Expr
+
+    @field_validator("sigma")
+    @classmethod
+    def _size(cls, value: Any) -> Any:
+        if not isinstance(value, str) and value < 0:
+            raise ValueError(f"expected a size of the error, ≥ 0, got {value:g}")
+        return value
 
 
 class DrawConfig(ConfigModel):

@@ -90,9 +90,9 @@ def row_entries(controller: CBFCLFQP, v: np.ndarray) -> np.ndarray:
     lin = controller.linear_rows
     out = np.zeros((v.shape[0], controller.n_rows), dtype=v.dtype)
     out[:, lin] = v[:, : lin.size]
-    first = lin.size + sum(len(nb.indices) + 1 for nb in controller.norm_bounds)
-    for k, rr in enumerate(controller.robust):
-        out[:, rr.row] = v[:, first + k * (controller.n_u + 2)]
+    starts = lin.size + np.cumsum((0, *controller.cone_sizes))  # each cone's first entry
+    for rr, start in zip(controller.robust, starts[len(controller.norm_bounds) :], strict=False):
+        out[:, rr.row] = v[:, start]
     return out
 
 

@@ -19,8 +19,8 @@ from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config
 from rfggd_cli.experiment import run_experiment
 from rfggd_cli.scenarios import build_scenario
-from rfggd_cli.sensitivity import rollout_jacobians
 from rfggd_cli.socp import NormCone
+from tests.differences import check_rollout_jacobians
 from tests.paths import CONFIGS
 from tests.socp.problems import RowProblem, check_against_cvxpylayers, reference_solution
 
@@ -124,21 +124,10 @@ def test_rollout_sensitivities_through_the_socp_against_differences(disc_run):
     """∂x_k/∂θ, ∂e_k/∂θ and ∂R/∂θ of the first 200 steps (the disc active on some of them)
     through the steps' conic KKT conditions, against central differences of fresh rollouts."""
     sc, _ = disc_run
-    T, eps = 200, 1e-6
+    T = 200
     roll = rollout(sc, sc.theta0, T)
     assert (np.linalg.norm(roll.z[:, 0, :2], axis=1) > 1.0 - 1e-6).sum() >= 5
-    jac = rollout_jacobians(sc, roll)
-    assert jac.T == T
-    for i in range(sc.theta0.size):
-        step = np.zeros(sc.theta0.size)
-        step[i] = eps
-        plus, minus = rollout(sc, sc.theta0 + step, T), rollout(sc, sc.theta0 - step, T)
-        fd_x = (plus.x[:, 0] - minus.x[:, 0]) / (2 * eps)
-        fd_e = (plus.margins[:, 0] - minus.margins[:, 0]) / (2 * eps)
-        fd_r = (plus.rewards[:, 0].sum() - minus.rewards[:, 0].sum()) / (2 * eps)
-        assert np.abs(jac.d_x[..., i] - fd_x).max() <= 1e-5 * (1 + np.abs(fd_x).max()), i
-        assert np.abs(jac.d_margins[..., i] - fd_e).max() <= 1e-5 * (1 + np.abs(fd_e).max()), i
-        assert abs(jac.d_reward[i] - fd_r) <= 1e-5 * (1 + abs(fd_r)), i
+    assert check_rollout_jacobians(sc, roll, eps=1e-6).T == T
 
 
 START = ["controller.params.p1=10", "controller.params.p2=3"]  # infeasible at step 120
@@ -227,19 +216,13 @@ def test_a_radius_that_moves_with_the_state():
     sc = build_scenario(load_config(DISC_CONFIG, [*GROWING, *smooth]))
     (nb,) = sc.controller.norm_bounds
     assert callable(nb.value)
-    T, eps = 200, 1e-6
+    T = 200
     roll = rollout(sc, sc.theta0, T)
     radius = 1.0 + 0.1 * roll.x[:T, 0, 0]
     norm = np.linalg.norm(roll.z[:, 0, :2], axis=1)
     assert (norm <= radius + 1e-9).all() and (norm > radius - 1e-6).sum() >= 5
     assert (radius > 1.05).any()
-    jac = rollout_jacobians(sc, roll)
-    for i in range(sc.theta0.size):
-        step = np.zeros(sc.theta0.size)
-        step[i] = eps
-        plus, minus = rollout(sc, sc.theta0 + step, T), rollout(sc, sc.theta0 - step, T)
-        fd_x = (plus.x[:, 0] - minus.x[:, 0]) / (2 * eps)
-        assert np.abs(jac.d_x[..., i] - fd_x).max() <= 1e-5 * (1 + np.abs(fd_x).max()), i
+    check_rollout_jacobians(sc, roll, eps=1e-6, parts=("x",))
     res = runner.invoke(app, ["validate", DISC_CONFIG, "--set", GROWING[0]])
     assert "# cone norm_ax_ay: ‖(ax, ay)‖₂ ≤ a_max + 0.1*px  (controller.input_norm_bounds.0: " \
            "a second-order cone of size 3; the controller is an SOCP)" in res.output  # fmt: skip

@@ -20,8 +20,8 @@ from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config, parse_config
 from rfggd_cli.policy import evaluate_policy
 from rfggd_cli.scenarios import build_scenario
-from rfggd_cli.sensitivity import rollout_jacobians
 from rfggd_cli.socp import NormCone, socp_from_rows, solve_socp
+from tests.differences import check_rollout_jacobians
 from tests.paths import CONFIGS
 from tests.socp.problems import RowProblem, check_against_cvxpylayers, reference_solution
 
@@ -123,20 +123,10 @@ def test_rollout_sensitivities_through_the_robust_cone_against_differences(acc):
     """∂x_k/∂θ, ∂e_k/∂θ, ∂R/∂θ over the 297 steps before θ₀ fails (the cone, whose σ(v) moves
     with the state, active on the last 7), against central differences of fresh rollouts."""
     sc, _ = acc
-    T, eps = 297, 1e-6
+    T = 297
     roll = rollout(sc, sc.theta0, T)
     assert roll.active[:, 0, 0].sum() == 7
-    jac = rollout_jacobians(sc, roll)
-    for i in range(sc.theta0.size):
-        step = np.zeros(sc.theta0.size)
-        step[i] = eps
-        plus, minus = rollout(sc, sc.theta0 + step, T), rollout(sc, sc.theta0 - step, T)
-        fd_x = (plus.x[:, 0] - minus.x[:, 0]) / (2 * eps)
-        fd_e = (plus.margins[:, 0] - minus.margins[:, 0]) / (2 * eps)
-        fd_r = (plus.rewards[:, 0].sum() - minus.rewards[:, 0].sum()) / (2 * eps)
-        assert np.abs(jac.d_x[..., i] - fd_x).max() <= 1e-5 * (1 + np.abs(fd_x).max()), i
-        assert np.abs(jac.d_margins[..., i] - fd_e).max() <= 1e-5 * (1 + np.abs(fd_e).max()), i
-        assert abs(jac.d_reward[i] - fd_r) <= 1e-5 * (1 + abs(fd_r)), i
+    check_rollout_jacobians(sc, roll, eps=1e-6)
 
 
 def test_the_minimum_slack_problem_relaxes_the_robust_cone(acc):

@@ -195,8 +195,8 @@ def check_mesh(
     np.testing.assert_array_equal(mesh["array"].reshape(expected.shape), expected)
     corners = mesh["coordinates"]
     assert corners.shape == (len(ys) + 1, len(xs) + 1, 2)
-    check_edges(corners[0, :, 0], xs, ax["xscale"] == "log")
-    check_edges(corners[:, 0, 1], ys, ax["yscale"] == "log")
+    check_edges(corners[0, :, 0], xs, ax["xscale"] in ("log", "symlog"))
+    check_edges(corners[:, 0, 1], ys, ax["yscale"] in ("log", "symlog"))
     rows, columns = corners.shape[:2]
     np.testing.assert_array_equal(corners[..., 0], np.tile(corners[0, :, 0], (rows, 1)))
     np.testing.assert_array_equal(corners[..., 1].T, np.tile(corners[:, 0, 1], (columns, 1)))
@@ -302,8 +302,10 @@ def check_iterates(run_dir: Path) -> dict[str, Any]:
         for column, scale in ((0, ax["xscale"]), (1, ax["yscale"])):
             both = np.concatenate([xy[:, column][np.isfinite(xy[:, column])],
                                    corners[..., column].ravel()])  # fmt: skip
-            far = (both > 0).all() and np.ptp(both) > 3.0 * np.ptp(corners[..., column])
-            assert scale == ("log" if far or geometric(grid[column]) else "linear")
+            far = (both >= 0).all() and np.ptp(both) > 3.0 * np.ptp(corners[..., column])
+            log = far or geometric(grid[column])
+            # an iterate at 0 (a rate shrunk to its bound) on a symmetric-log axis, drawn
+            assert scale == ("linear" if not log else "symlog" if (both == 0).any() else "log")
     else:
         assert not meshes
     return d
@@ -340,7 +342,8 @@ def check_tti(run_dir: Path) -> dict[str, Any]:
     assert_xy(crosses, it[others], tti[others])
     limit = physical_limit(m)
     assert_xy(labelled(ax, "physical limit"), [0, 1], [limit, limit])
-    assert ax["ylim"] == (0.0, 1.08 * max(tti[keep].max(), limit, 1.0))
+    top = max(tti[keep].max(), limit, 1.0)
+    assert ax["ylim"] == (-0.04 * top, 1.08 * top)  # T = 0 is drawn above the frame's edge
     per = m["time_to_infeasibility_per_iteration"]
     assert len(per) == m["iterations"] + 1
     for k in range(1 if m["start"] else 0, len(per)):
@@ -369,8 +372,8 @@ def car_run(path: Path) -> dict[str, Any]:
 
 def check_car_trajectory(run_dir: Path) -> dict[str, Any]:
     """The car's trajectory.png: x(t) of the initial and the adapted θ (or of θ), each up to its
-    first infeasible step, that step marked × and annotated; the rear vehicle at t, the front
-    one at 1 + c t and the safe gap between them shaded."""
+    first infeasible step, that step marked × and named in the run's legend entry; the rear
+    vehicle at t, the front one at 1 + c t and the safe gap between them shaded."""
     d = drawn(run_dir / "trajectory.png")
     m = metrics(run_dir)
     c = m["info"]["c"]
@@ -394,25 +397,25 @@ def check_car_trajectory(run_dir: Path) -> dict[str, Any]:
     assert (vertices[:, 1] >= vertices[:, 0] - 1e-9).all()  # above the rear vehicle
     assert (vertices[:, 1] <= 1 + c * vertices[:, 0] + 1e-9).all()  # below the front one
     crosses = [line for line in unlabelled(ax) if line["marker"] == "x"]
-    notes = [text for text in ax["texts"] if text["text"].startswith("infeasible at step")]
+    assert not [text for text in ax["texts"] if text["text"].strip()]  # no label on the plot
     failing = 0
     for index, (label, run) in enumerate(runs):
         a, b = run["params"]
         text = f"{label}: a = {a:.3g}, b = {b:.3g} (1/s)"
-        text += ", feasible throughout" if run["infeasible"] is None else ""
+        k = run["infeasible"]
+        text += (", feasible throughout" if k is None else
+                 f", infeasible at step {int(run['step'][k])}")  # fmt: skip
         line = labelled(ax, text)
         assert_xy(line, run["t"], run["x"])
         assert line["color"] == rgba(CYCLE[index])
-        if run["infeasible"] is None:
+        if k is None:
             continue
         last = np.flatnonzero(np.isfinite(run["t"]) & np.isfinite(run["x"]))[-1]
-        cross, note = crosses[failing], notes[failing]
+        cross = crosses[failing]
         failing += 1
         assert_xy(cross, run["t"][last : last + 1], run["x"][last : last + 1])
         assert cross["color"] == rgba(CYCLE[index])
-        assert note["text"] == f"infeasible at step {int(run['step'][run['infeasible']])}"
-        assert note["xy"] == (run["t"][last], run["x"][last])
-    assert failing == len(crosses) == len(notes)
+    assert failing == len(crosses)
     final = next(run for label, run in runs if label != "initial θ")
     tti = m.get("final_time_to_infeasibility", m["time_to_infeasibility"])
     assert (final["infeasible"] if final["infeasible"] is not None else m["max_steps"]) == tti
@@ -507,10 +510,12 @@ def check_lf_panels(
                 line = lines.pop(0)
                 assert_xy(line, run["t"], run[column])
                 assert (line["linestyle"], line["color"]) == (style, rgba(CYCLE[index]))
-    assert titled(d, "(b) reward")["legend"] == [label for label, _ in data]
-    assert titled(d, "(c) inputs")["legend"] == ["v (m/s)", "ω (rad/s)"]
+    runs = [label for label, _ in data]
+    assert titled(d, "(b) reward")["legend"] == runs
+    several = runs if len(runs) > 1 else []  # which colour is which run, where there are more
+    assert titled(d, "(c) inputs")["legend"] == [*several, "v (m/s)", "ω (rad/s)"]
     assert titled(d, "(d) barriers")["legend"] == [
-        "h₁ (s ≤ s_max)", "h₂ (s ≥ s_min)", "h₃ (field of view)"
+        *several, "h₁ (s ≤ s_max)", "h₂ (s ≥ s_min)", "h₃ (field of view)"
     ]  # fmt: skip
     return d
 
@@ -629,45 +634,64 @@ def check_failure_line(ax: Mapping[str, Any], t_fail: float | None, colour: str)
     assert (line["linestyle"], line["color"], line["coords"]) == (":", rgba(colour), "blended")
 
 
+def _unit_panels(names: Sequence[str], units: Mapping[str, str]) -> list[tuple[list, str]]:
+    """Names grouped by declared unit, in the order of each group's first name."""
+    out: dict[str, list[str]] = {}
+    for name in names:
+        out.setdefault(units.get(name, ""), []).append(name)
+    return [(group, unit) for unit, group in out.items()]
+
+
 def check_generic_trajectory(run_dir: Path) -> dict[str, Any]:
-    """The generic trajectory.png: the states (top) and the inputs (bottom) against time, each
-    bounded input with its bounds u + e (max row) and u − e (min row) dashed and its active
-    steps (e ≤ 1e-9) marked, the first infeasible step dotted."""
+    """The generic trajectory.png: the states, the signals and the inputs against time, one
+    panel per declared unit (``info.units``; those without one share a panel), each axis
+    labelled with its names and unit; each bounded input with its bounds u + e (max row) and
+    u − e (min row) dashed and its active steps (e ≤ 1e-9) marked, the first infeasible step
+    dotted."""
     d = drawn(run_dir / "trajectory.png")
     m = metrics(run_dir)
+    units = m["info"].get("units", {})
     tab = table(run_dir / "trajectory.csv")
     t = num(tab, "t")
-    top, bottom = plot_axes(d)
-    assert (top["ylabel"], bottom["xlabel"]) == ("state", "time t (s)")
-    assert bottom["ylabel"] == "input (bounds dashed)"
-    assert top["title"] == (m["info"].get("name") or m["scenario"])
-    assert [line["label"] for line in top["lines"] if line["label"] != "first infeasible"] == (
-        m["states"]
-    )
-    for i, name in enumerate(m["states"]):
-        line = labelled(top, name)
-        assert_xy(line, t, num(tab, name))
-        assert line["color"] == rgba(CYCLE[i])
-    rest = [line for line in bottom["lines"] if line["label"] != "first infeasible"]
-    for j, name in enumerate(m["inputs"]):
-        u = num(tab, name)
-        line = rest.pop(0)
-        assert line["label"] == name
-        assert_xy(line, t, u)
-        for side, sign in (("max", 1.0), ("min", -1.0)):
-            if f"margin_{name}_{side}" not in tab:
+    signals = m.get("signals", [])
+    states = [s for s in m["states"] if s not in signals]
+    panels = [("state", g, u) for g, u in _unit_panels(states, units)]
+    panels += [("signal", g, u) for g, u in _unit_panels(signals, units)]
+    panels += [("input", g, u) for g, u in _unit_panels(m["inputs"], units)]
+    axes = plot_axes(d)
+    assert len(axes) == max(2, len(panels))
+    assert axes[0]["title"] == (m["info"].get("name") or m["scenario"])
+    assert axes[-1]["xlabel"] == "time t (s)"
+    for ax, (kind, group, unit) in zip(axes, panels, strict=False):
+        label = f"{', '.join(group)} ({unit})" if unit else kind
+        if kind == "input":
+            label = f"{label}, bounds dashed" if unit else "input (bounds dashed)"
+        assert ax["ylabel"] == label
+        assert unit or not any(units.get(name) for name in group)  # one unit per axis
+        rest = [line for line in ax["lines"] if line["label"] != "first infeasible"]
+        for name in group:
+            line = rest.pop(0)
+            index = {"state": states, "signal": signals, "input": m["inputs"]}[kind].index(name)
+            assert line["label"] == name
+            assert_xy(line, t, num(tab, name))
+            assert line["color"] == rgba(CYCLE[index])
+            if kind != "input":
                 continue
-            margin = num(tab, f"margin_{name}_{side}")
-            bound = rest.pop(0)
-            assert_xy(bound, t, u + sign * margin, exact=False)
-            assert (bound["linestyle"], bound["color"]) == ("--", rgba(CYCLE[j]))
-            active = np.isfinite(margin) & (margin <= 1e-9)
-            if active.any():
-                ticks = rest.pop(0)
-                assert ticks["marker"] == "|"
-                assert_xy(ticks, t[active], u[active])
-    assert not rest
-    for ax in (top, bottom):
+            u = num(tab, name)
+            for side, sign in (("max", 1.0), ("min", -1.0)):
+                if f"margin_{name}_{side}" not in tab:
+                    continue
+                margin = num(tab, f"margin_{name}_{side}")
+                bound = rest.pop(0)
+                assert_xy(bound, t, u + sign * margin, exact=False)
+                assert (bound["linestyle"], bound["color"]) == ("--", rgba(CYCLE[index]))
+                active = np.isfinite(margin) & (margin <= 1e-9)
+                if active.any():
+                    ticks = rest.pop(0)
+                    assert ticks["marker"] == "|"
+                    assert_xy(ticks, t[active], u[active])
+        assert not rest
+    for ax in axes:
         check_failure_line(ax, failing_time(tab), "0.3")
     return d
 
@@ -721,8 +745,9 @@ def check_bounds(run_dir: Path) -> dict[str, Any]:
     the margins, the active steps marked on the bound), then the limiting rows: every failing
     candidate of iterations.csv at (T Δt, each limiting row), or for an online run every
     infeasible look-ahead at (t, its limiting rows), and the run's own failing step as a black
-    cross; one tick per QP row."""
+    cross; one tick per QP row. Input axes carry their declared unit (``info.units``)."""
     d = drawn(run_dir / "bounds.png")
+    m = metrics(run_dir)
     tab = table(run_dir / "trajectory.csv")
     t = num(tab, "t")
     rows = [c.removeprefix("margin_") for c in tab if c.startswith("margin_")]
@@ -742,7 +767,8 @@ def check_bounds(run_dir: Path) -> dict[str, Any]:
     assert axes[0]["title"].startswith(what)
     for ax, name in zip(axes, inputs, strict=False):
         u = num(tab, name)
-        assert ax["ylabel"] == name
+        unit = m["info"].get("units", {}).get(name)
+        assert ax["ylabel"] == (f"{name} ({unit})" if unit else name)
         assert_xy(labelled(ax, name), t, u)
         for side, sign in (("max", 1.0), ("min", -1.0)):
             if f"margin_{name}_{side}" not in tab:
@@ -758,7 +784,8 @@ def check_bounds(run_dir: Path) -> dict[str, Any]:
             else:
                 assert not marks
     if not limited:  # nothing limited anything: no empty panel
-        assert axes[-1]["ylabel"] == inputs[-1] and axes[-1]["xlabel"] == "time t (s)"
+        assert axes[-1]["ylabel"].split(" (")[0] == inputs[-1]
+        assert axes[-1]["xlabel"] == "time t (s)"
         return d
     limit = axes[-1]
     assert (limit["xlabel"], limit["ylabel"]) == ("time t (s)", "limiting rows")

@@ -21,6 +21,7 @@ from rfggd_cli.cli import app
 from rfggd_cli.plots import drawn
 from rfggd_cli.rundir import FIGURE_FILES
 from tests import figures as fig
+from tests.layout import layout_problems
 
 RUNS = list(fig.RUNS)
 
@@ -116,8 +117,10 @@ def test_iterates_of_a_run_with_global_starts_follow_the_chosen_start(shipped_ru
 
 def test_car_trajectory_is_the_trajectories(shipped_runs: dict) -> None:
     d = fig.check_car_trajectory(shipped_runs["car_run"]["dir"])
-    notes = [t["text"] for t in fig.plot_axes(d)[0]["texts"]]
-    assert notes == ["infeasible at step 91", "infeasible at step 142"]
+    (legend,) = d["legends"]  # under the plot: the failing steps named there, not over the lines
+    assert [entry.rsplit(", ", 1)[-1] for entry in legend[3:]] == [
+        "infeasible at step 91", "infeasible at step 142"
+    ]  # fmt: skip
 
 
 LF_FIGURES = {
@@ -225,3 +228,20 @@ def test_every_planar_shipped_config_draws_its_scene(shipped_runs: dict) -> None
         starts = np.array([s[0] for s in path["segments"]])
         np.testing.assert_allclose(starts, np.column_stack([table[x][ok], table[y][ok]])[:-1])
         assert any(c["type"] == "Quiver" for c in ax["collections"]) == (name == "lfs_run")
+
+
+# -- every figure reads cleanly (issue 28: the layout defects) ---------------------------------
+
+
+@pytest.mark.parametrize("name", RUNS)
+def test_every_figure_shows_its_data_uncovered(shipped_runs: dict, name: str) -> None:
+    """Every point inside its axes (zero on a log axis drawn, markers not cut by the frame), no
+    legend over a data point, no line through a label, no two series of an axes alike — on
+    every PNG and every GIF frame a shipped config draws (tests/layout.py)."""
+    problems = []
+    for figure, drawing in shipped_runs[name]["drawn"].items():
+        frames = drawing.get("frames") or [drawing]
+        for k, frame in enumerate(frames):
+            where = figure if len(frames) == 1 else f"{figure} frame {k}"
+            problems += [f"{where}: {why}" for why in layout_problems(frame)]
+    assert not problems, "\n".join(problems)

@@ -10,6 +10,7 @@ system:
   name: ACC
   states: [v, z]          # ego speed (m/s), gap to the lead car (m)
   inputs: [u]             # wheel force (N)
+  units: {v: m/s, z: m, u: N}   # axis labels: one unit per axis
   constants:
     M: 1650.0             # kg
     f0: 0.1               # N

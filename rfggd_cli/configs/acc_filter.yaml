@@ -13,6 +13,7 @@ system:
   states: [v, z]          # ego speed (m/s), gap to the lead car (m)
   inputs: [u]             # wheel force (N)
   signals: [u_nom]        # the driver's wheel force (N): an input to the controller
+  units: {v: m/s, z: m, u: N, u_nom: N}   # axis labels: one unit per axis
   constants:
     M: 1650.0             # kg
     f0: 0.1               # N

@@ -15,6 +15,7 @@ system:
   name: ACC, robust barrier
   states: [v, z]          # ego speed (m/s), gap to the lead car (m)
   inputs: [u]             # wheel force / (0.3 M0 g)
+  units: {v: m/s, z: m, u: 0.3 M₀g}   # axis labels: one unit per axis
   constants:
     M: 1650.0             # kg, the model's mass (the true car's is drawn)
     M0: 1650.0            # kg, the mass the force unit is set by (not uncertain)

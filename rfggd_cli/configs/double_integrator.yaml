@@ -9,6 +9,7 @@ system:
   name: double integrator
   states: [px, py, vx, vy]          # m, m, m/s, m/s
   inputs: [ax, ay]                  # m/s^2
+  units: {px: m, py: m, vx: m/s, vy: m/s, ax: m/s², ay: m/s²}   # axis labels: one unit per axis
   constants: {cx: 4.0, cy: 0.3, r: 1.0, gx: 8.0, gy: 0.0}   # obstacle centre, radius, goal (m)
   x0: [0.0, 0.0, 0.0, 0.0]
   plane: {x: px, y: py}            # the scene figure's plane (scene.png)

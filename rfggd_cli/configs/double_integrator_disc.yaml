@@ -11,6 +11,7 @@ system:
   name: double integrator, disc-bounded
   states: [px, py, vx, vy]          # m, m, m/s, m/s
   inputs: [ax, ay]                  # m/s^2
+  units: {px: m, py: m, vx: m/s, vy: m/s, ax: m/s², ay: m/s²}   # axis labels: one unit per axis
   constants: {cx: 4.0, cy: 0.3, r: 1.0, dx: 6.5, dy: -0.6, rd: 0.6, gx: 8.0, gy: 0.0,
               a_max: 1.0}           # obstacle centres and radii, goal (m); a_max (m/s^2)
   x0: [0.0, 0.0, 0.0, 0.0]

@@ -8,6 +8,7 @@ system:
   name: leader-follower (expressions)
   states: [x, y, psi, leader_x, leader_y]   # m, m, rad, m, m
   inputs: [v, omega]                        # m/s, rad/s
+  units: {x: m, y: m, psi: rad, leader_x: m, leader_y: m, v: m/s, omega: rad/s}   # axis labels: one unit per axis
   constants:
     leader_speed_x: 1.0       # m/s
     leader_amplitude_y: 12.0  # m/s

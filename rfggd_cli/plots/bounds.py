@@ -25,7 +25,7 @@ import numpy as np
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.plots.read import csv_column, flags
-from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure, run_title
+from rfggd_cli.plots.style import cycle_colour, grid_lines, outside_legend, png_figure, run_title
 from rfggd_cli.plots.trajectory import ACTIVE_MARGIN
 from rfggd_cli.rundir import ITERATIONS, TRAJECTORY
 
@@ -54,9 +54,10 @@ def plot_bounds(
     *,
     iterations_csv: Path | None = None,
     heading: str | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Path:
-    """The figure of the module docstring (``heading``: the run's title, after what it shows);
-    returns ``out``."""
+    """The figure of the module docstring (``heading``: the run's title, after what it shows;
+    ``units``: input name -> unit, for the axis labels); returns ``out``."""
     trajectory_csv, out = Path(trajectory_csv), Path(out)
     table = read_csv(trajectory_csv)
     inputs = bounded_inputs(table)
@@ -82,9 +83,10 @@ def plot_bounds(
                 if active.any():
                     ax.plot(t[active], bound[active], "|", color=colour, markersize=6,
                             label=f"{side} bound active")  # fmt: skip
-            ax.set(ylabel=name)
+            unit = (units or {}).get(name)
+            ax.set(ylabel=f"{name} ({unit})" if unit else name)
             grid_lines(ax)
-            ax.legend(loc="best", ncols=2)
+            outside_legend(ax)
         if limited:
             limit_ax = axes[-1]
             index = {name: i for i, name in enumerate(rows)}
@@ -143,7 +145,7 @@ def _draw_limiting(
         ax.plot([t[k]] * len(ys), ys, "x", color="k", markersize=9, mew=2,
                 label="the run's failing step")  # fmt: skip
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="best")
+        outside_legend(ax)
 
 
 def redraw_bounds(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
@@ -159,5 +161,6 @@ def redraw_bounds(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
             run_dir / "bounds.png",
             iterations_csv=iterations if iterations.is_file() else None,
             heading=heading or None,
+            units=(metrics.get("info") or {}).get("units") or {},
         )
     ]

@@ -20,6 +20,7 @@ from rfggd_cli.plots.style import (
     cycle_colour,
     grid_lines,
     labelled,
+    legend_below,
     params_text,
     png_figure,
     run_title,
@@ -80,30 +81,21 @@ def _draw_car_corridor(ax: Axes, c: float, t_end: float) -> None:
 
 
 def _draw_car_run(ax: Axes, label: str, run: dict[str, Any], index: int) -> None:
-    """One trajectory x(t); its infeasible end marked with × and annotated with the step."""
+    """One trajectory x(t); its infeasible end marked with × and the step named in its legend
+    entry (a label next to the end was crossed by the vehicles' lines)."""
     colour = cycle_colour(index)
     k = run["infeasible"]
+    finite = np.flatnonzero(np.isfinite(run["t"]) & np.isfinite(run["x"]))
     if k is None:
         label = f"{label}, feasible throughout"
+    else:
+        step = run["step"][k]
+        label = f"{label}, infeasible at step {int(step) if np.isfinite(step) else k}"
     ax.plot(run["t"], run["x"], color=colour, linewidth=1.6, label=label)
-    if k is None:
-        return
-    finite = np.flatnonzero(np.isfinite(run["t"]) & np.isfinite(run["x"]))
-    if not finite.size:
+    if k is None or not finite.size:
         return
     end = int(finite[-1])
     ax.plot(run["t"][end], run["x"][end], marker="x", color=colour, markersize=9, mew=2)
-    step = run["step"][k]
-    text = f"infeasible at step {int(step) if np.isfinite(step) else k}"
-    ax.annotate(
-        text,
-        (run["t"][end], run["x"][end]),
-        xytext=(-6, -14 - 11 * index),
-        textcoords="offset points",
-        ha="right",
-        fontsize=8,
-        color=colour,
-    )
 
 
 def plot_car_trajectories(
@@ -113,7 +105,7 @@ def plot_car_trajectories(
 
     traj_paths: ``(label, trajectory.csv)`` pairs; c: front-vehicle speed (the front vehicle
     is at 1 + c t, the rear one at t). Each run ends at its first infeasible step, marked with
-    an × and annotated "infeasible at step k". Returns ``out``.
+    an ×; its legend entry ends "infeasible at step k". Returns ``out``.
     """
     out = Path(out)
     runs = [(label, _car_run(Path(path))) for label, path in traj_paths]
@@ -124,7 +116,7 @@ def plot_car_trajectories(
         ax.set_xlim(left=0.0)
         ax.set(xlabel="time t (s)", ylabel="position x (m)", title=title or f"car, c = {c:g}")
         grid_lines(ax)
-        ax.legend(loc="upper left")
+        legend_below(ax)
     return out
 
 

@@ -51,11 +51,14 @@ def describe_axes(ax: Axes) -> dict[str, Any]:
     (x0, y0, width, height as figure fractions, as drawn); ``colorbar`` (whether the axes is a
     colour bar); ``legend`` (its labels, or None); ``lines`` (:func:`_line`), ``collections``
     (:func:`_collection`), ``patches`` (:func:`_patch`), ``texts`` (:func:`_text`) and
-    ``images`` (array and extent), each in drawing order. Coordinates are in data units unless
+    ``images`` (array and extent), each in drawing order; ``legend_box`` (where the legend
+    is drawn: x0, y0, x1, y1 in axes fractions, or None) and ``size_points`` (the axes' width
+    and height in points) for the layout checks. Coordinates are in data units unless
     an entry's ``coords`` says ``axes`` (axes fractions) or ``blended`` (x in axes fractions,
     y in data units, e.g. a horizontal reference line).
     """
     legend = ax.get_legend()
+    box = ax.bbox
     return {
         "title": ax.get_title(),
         "xlabel": ax.get_xlabel(),
@@ -69,6 +72,8 @@ def describe_axes(ax: Axes) -> dict[str, Any]:
         "position": tuple(float(v) for v in ax.get_position().bounds),
         "colorbar": getattr(ax, "_colorbar", None) is not None,
         "legend": [t.get_text() for t in legend.get_texts()] if legend is not None else None,
+        "legend_box": None if legend is None else _box(ax, legend),
+        "size_points": (box.width * 72.0 / ax.figure.dpi, box.height * 72.0 / ax.figure.dpi),
         "lines": [_line(ax, line) for line in ax.lines],
         "collections": [_collection(ax, c) for c in ax.collections],
         "patches": [_patch(ax, p) for p in ax.patches],
@@ -107,7 +112,9 @@ def _rgba(colour: Any) -> tuple[float, ...]:
 def _line(ax: Axes, line: Line2D) -> dict[str, Any]:
     """A Line2D: label, x and y (float arrays, NaN where a value is missing), colour (RGBA),
     linestyle, linewidth, drawstyle, marker (as given, e.g. ``"o"`` or ``(3, 0, angle)``),
-    markersize, markerfacecolor (RGBA), alpha and coords."""
+    markersize, markerfacecolor (RGBA), alpha, coords, and ``at``: where each point is drawn,
+    in axes fractions (shape (n, 2); not finite where the axis cannot show it, e.g. zero on
+    a log axis)."""
     return {
         "label": line.get_label(),
         "x": _floats(line.get_xdata()),
@@ -121,6 +128,7 @@ def _line(ax: Axes, line: Line2D) -> dict[str, Any]:
         "markerfacecolor": _rgba(line.get_markerfacecolor()),
         "alpha": line.get_alpha(),
         "coords": _coords(ax, line),
+        "at": _at(ax, line),
     }
 
 
@@ -172,13 +180,15 @@ def _patch(ax: Axes, patch: Patch) -> dict[str, Any]:
 
 
 def _text(ax: Axes, text: Text) -> dict[str, Any]:
-    """A text: its string and position; for an annotation also ``xy`` (the annotated point,
+    """A text: its string, position and ``box`` (x0, y0, x1, y1 as drawn, in axes fractions;
+    None for an empty text); for an annotation also ``xy`` (the annotated point,
     data units), ``xytext`` and ``textcoords`` (where the text is) and whether it has an
     arrow (an arrow from ``xytext`` to ``xy`` in data units when ``textcoords`` is ``data``)."""
     out: dict[str, Any] = {
         "text": text.get_text(),
         "position": tuple(float(v) for v in text.get_position()),
         "coords": _coords(ax, text),
+        "box": _box(ax, text) if text.get_text() else None,
     }
     if isinstance(text, Annotation):
         out |= {
@@ -188,6 +198,22 @@ def _text(ax: Axes, text: Text) -> dict[str, Any]:
             "arrow": text.arrow_patch is not None,
         }
     return out
+
+
+def _at(ax: Axes, line: Line2D) -> np.ndarray:
+    """The points of ``line`` as drawn, in axes fractions (data through the axes' scales)."""
+    xy = np.column_stack([_floats(line.get_xdata()), _floats(line.get_ydata())])
+    if not len(xy):
+        return xy.reshape(0, 2)
+    with np.errstate(all="ignore"):
+        shown = line.get_transform().transform(xy)
+        return np.array(ax.transAxes.inverted().transform(shown), dtype=float)
+
+
+def _box(ax: Axes, artist: Any) -> tuple[float, ...]:
+    """The drawn extent of ``artist`` (a legend, a text) as x0, y0, x1, y1 in axes fractions."""
+    extent = artist.get_window_extent().transformed(ax.transAxes.inverted())
+    return tuple(float(v) for v in (extent.x0, extent.y0, extent.x1, extent.y1))
 
 
 def _image(image: AxesImage) -> dict[str, Any]:

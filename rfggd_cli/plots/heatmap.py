@@ -20,7 +20,7 @@ from matplotlib.collections import QuadMesh
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.read import TTI, csv_column, floats, fmt, n_rows, number, require
-from rfggd_cli.plots.style import grid_lines, log_scale, png_figure, run_title
+from rfggd_cli.plots.style import grid_lines, log_scale, outside_legend, png_figure, run_title
 from rfggd_cli.rundir import HEATMAP
 
 GEOMETRIC_RTOL = 1e-6  # relative tolerance on constant log-steps of a geometric (log) axis
@@ -182,7 +182,7 @@ def _draw_sweep_line(
     ax.set_ylim(bottom=0.0)
     ax.set(xlabel=axis_label(name), ylabel="steps until infeasible")
     grid_lines(ax)
-    ax.legend(loc="best")
+    outside_legend(ax)
 
 
 def plot_heatmap(

@@ -24,12 +24,21 @@ from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.heatmap import axis_label, draw_heatmap_mesh, heatmap_grid, plane_of
 from rfggd_cli.plots.read import TTI, csv_column, flags, number, require
-from rfggd_cli.plots.style import HEADROOM, grid_lines, log_scale, png_figure, run_title
+from rfggd_cli.plots.style import (
+    HEADROOM,
+    grid_lines,
+    legend_below,
+    log_scale,
+    png_figure,
+    run_title,
+    symlog_scale,
+)
 from rfggd_cli.rundir import HEATMAP, ITERATIONS
 
 WIDE_RATIO = 20.0  # iterates spanning more than this factor get a log axis (no map)
 WIDE_SPAN = 3.0  # ... or spanning more than this many times the map's extent
 PATH_COLOUR = "crimson"
+FLOOR = 0.04  # y range below zero in tti_vs_iteration.png, of the largest time to infeasibility
 
 
 def _accepted_rows(
@@ -79,28 +88,68 @@ def _draw_background(
 def _needs_log(values: np.ndarray, reference: np.ndarray | None) -> bool:
     """Whether a log axis shows the iterates ``values`` better than a linear one.
 
-    True when every coordinate is positive and the iterates leave the heatmap's extent
+    True when no coordinate is negative and the iterates leave the heatmap's extent
     ``reference`` (cell edges) so far that the map would fill less than 1/WIDE_SPAN of the
-    axis; without a map, when the iterates span more than a factor WIDE_RATIO.
+    axis; without a map, when the positive iterates span more than a factor WIDE_RATIO.
+    (Zeros are drawn on a symmetric-log axis: :func:`_scale_axes`.)
     """
     values = values[np.isfinite(values)]
     if not values.size:
         return False
     if reference is None:
-        return bool((values > 0).all() and values.max() > WIDE_RATIO * values.min())
+        positive = values[values > 0]
+        return bool(
+            (values >= 0).all() and positive.size and positive.max() > WIDE_RATIO * positive.min()
+        )
     both = np.concatenate([values, reference.reshape(-1)])
     span, map_span = np.ptp(both), np.ptp(reference)
-    return bool((both > 0).all() and span > WIDE_SPAN * map_span)
+    return bool((both >= 0).all() and (both > 0).any() and span > WIDE_SPAN * map_span)
 
 
-def _log_wide_axes(ax: Axes, points: np.ndarray, mesh: QuadMesh | None) -> None:
+def _scale_axes(ax: Axes, points: np.ndarray, mesh: QuadMesh | None) -> None:
     """Log-scale the axes of the iterate plane on which the iterates (shape (n, 2)) run far
-    beyond the background map (RFGGD may grow the rates by orders of magnitude)."""
+    beyond the background map (RFGGD may grow the rates by orders of magnitude); an axis that
+    is logarithmic (so, or by the map's geometric sweep) while an iterate is 0 (RFGGD may
+    shrink a rate to its lower bound, 0) is symmetric-log instead, linear below the smallest
+    positive value, so that every iterate is drawn. Then widen the limits so that every point
+    and its marker lies inside the frame (:func:`_pad_limits`)."""
     edges = None if mesh is None else mesh.get_coordinates()
     for column, axis in ((0, "x"), (1, "y")):
         reference = None if edges is None else edges[..., column]
-        if _needs_log(points[:, column], reference):
+        values = points[:, column][np.isfinite(points[:, column])]
+        already = (ax.get_xscale() if axis == "x" else ax.get_yscale()) == "log"
+        if not (already or _needs_log(points[:, column], reference)):
+            continue
+        both = values if reference is None else np.concatenate([values, reference.ravel()])
+        if (both > 0).all():
             log_scale(ax, axis)
+        elif (both >= 0).all() and (both > 0).any():
+            symlog_scale(ax, axis, float(both[both > 0].min()))
+    _pad_limits(ax, points)
+
+
+PAD = 0.04  # of the axis span, as drawn: room for a marker at the outermost point
+
+
+def _pad_limits(ax: Axes, points: np.ndarray) -> None:
+    """Widen each axis's limits (as drawn, through its scale) so that the finite ``points``
+    (n, 2) lie at least PAD of the span inside the frame (an end star on the paper box's edge
+    was cut in half)."""
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        return
+    for column, axis, get, set_ in (
+        (0, ax.xaxis, ax.get_xlim, ax.set_xlim),
+        (1, ax.yaxis, ax.get_ylim, ax.set_ylim),
+    ):
+        scale = axis.get_transform()
+        lo, hi = (float(v) for v in scale.transform(np.array(get(), dtype=float)))
+        drawn = scale.transform(points[:, column])
+        pad = PAD * (max(hi, drawn.max()) - min(lo, drawn.min()))
+        new_lo, new_hi = min(lo, drawn.min() - pad), max(hi, drawn.max() + pad)
+        if (new_lo, new_hi) != (lo, hi):
+            inverse = scale.inverted()
+            set_(*(float(v) for v in inverse.transform(np.array([new_lo, new_hi]))))
 
 
 def _draw_iterate_path(ax: Axes, points: np.ndarray, start_label: str = "start θ₀") -> None:
@@ -176,31 +225,14 @@ def plot_iterates(
             label=_others_label(table, start),
         )
         _draw_iterate_path(ax, points[accepted], _start_label(start))
-        _log_wide_axes(ax, points, mesh)
+        _scale_axes(ax, points, mesh)
         ax.set(
             xlabel=axis_label(names[0]),
             ylabel=axis_label(names[1]),
             title=title or "RFGGD iterates",
         )
-        ax.legend(loc=_clear_corner(ax, points))
+        legend_below(ax)
     return out
-
-
-CORNERS = ("upper right", "upper left", "lower left", "lower right")  # preference on a tie
-
-
-def _clear_corner(ax: Axes, points: np.ndarray) -> str:
-    """The legend corner holding the fewest iterates and candidates (points (n, 2) in data
-    units; their quadrant of the axes, as drawn). Matplotlib's ``loc="best"`` would measure
-    the background map too (every one of its cells, twice per draw), which it never hides."""
-    points = points[np.isfinite(points).all(axis=1)]
-    at = ax.transAxes.inverted().transform(ax.transData.transform(points)) if len(points) else []
-    right, upper = (np.asarray(at).reshape(-1, 2) > 0.5).T
-    counts = [
-        int(np.sum(upper & right)), int(np.sum(upper & ~right)),
-        int(np.sum(~upper & ~right)), int(np.sum(~upper & right)),
-    ]  # fmt: skip
-    return CORNERS[int(np.argmin(counts))]
 
 
 def plot_tti_vs_iteration(
@@ -244,14 +276,14 @@ def plot_tti_vs_iteration(
             ax.axhline(max_steps, linestyle="--", color="0.3", linewidth=1, label="physical limit")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         top = np.nanmax([*tti[keep], max_steps if max_steps is not None else np.nan, 1.0])
-        ax.set_ylim(0.0, HEADROOM * top)
+        ax.set_ylim(-FLOOR * top, HEADROOM * top)  # room for the markers of T = 0
         ax.set(
             xlabel="RFGGD iteration",
             ylabel="time to infeasibility (steps)",
             title=title or "time to infeasibility per iteration",
         )
         grid_lines(ax)
-        ax.legend(loc="lower right")
+        legend_below(ax)
     return out
 
 

@@ -20,16 +20,27 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Wedge
+from matplotlib.text import Annotation
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.read import csv_column, horizon_files, number, require
-from rfggd_cli.plots.style import LINE_STYLES, RC, cycle_colour, grid_lines, png_figure, save_gif
+from rfggd_cli.plots.style import (
+    LINE_STYLES,
+    RC,
+    cycle_colour,
+    grid_lines,
+    outside_legend,
+    place_clear,
+    png_figure,
+    save_gif,
+)
 from rfggd_cli.rundir import TRAJECTORY, TRAJECTORY_INITIAL
 
-PANEL_FIGSIZE = (9.6, 7.2)  # inches, the 2 x 2 leader-follower figure
+PANEL_FIGSIZE = (11.0, 7.2)  # inches, the 2 x 2 leader-follower figure
 TRAIL_SECONDS = 1.0  # length of the follower's trail in the animation
 SCENE_INSTANTS = 5  # FoV wedges drawn in the scene panel, per highlighted run
+LABEL_DROP = 5  # points below a leader position to the top of its time label
 GRID_LINES = 50  # at most about this many grid lines per direction in the animation
 # geometry used when a metrics.json does not record it (the scenario's defaults)
 DEFAULT_FOV_DEG = 60.0
@@ -93,7 +104,7 @@ def _fov_wedge(
 
 def _draw_scene(
     ax: Axes, runs: Sequence[tuple[str, dict]], fov_deg: float, s_min: float, s_max: float
-) -> None:
+) -> list[Annotation]:
     """Panel (a): leader path, follower paths, FoV wedges at a few instants of the first and
     the last run."""
     leader = runs[0][1]
@@ -109,6 +120,7 @@ def _draw_scene(
         ax.plot(
             run["x"], run["y"], color=cycle_colour(index), linewidth=1.3, label=f"follower, {label}"
         )
+    labels = []
     highlighted = sorted({0, len(runs) - 1})
     for index in highlighted:
         run = runs[index][1]
@@ -137,16 +149,21 @@ def _draw_scene(
             )
             ax.plot(run["leader_x"][row], run["leader_y"][row], "o", color="k", markersize=3)
             if index == 0:
-                ax.annotate(
-                    f"{run['t'][row]:.1f} s",
-                    (run["leader_x"][row], run["leader_y"][row]),
-                    xytext=(3, 4),
-                    textcoords="offset points",
-                    fontsize=7,
+                labels.append(
+                    ax.annotate(
+                        f"{run['t'][row]:.1f} s",
+                        (run["leader_x"][row], run["leader_y"][row]),
+                        xytext=(0, -LABEL_DROP),
+                        textcoords="offset points",
+                        ha="center",
+                        va="top",
+                        fontsize=7,
+                    )
                 )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set(xlabel="x (m)", ylabel="y (m)", title="(a) scene and field of view")
-    ax.legend(loc="best")
+    outside_legend(ax)
+    return labels
 
 
 def _heading_marker(psi: float) -> tuple[int, int, float]:
@@ -162,14 +179,16 @@ def _draw_series(
     *,
     label_legend: bool,
 ) -> None:
-    """Columns against time, one colour per run and one line style per column."""
+    """Columns against time, one colour per run and one line style per column; the legend
+    names the line styles, and the runs' colours too where ``label_legend`` or there are
+    several runs."""
     for index, (_, run) in enumerate(runs):
         for column, style in zip(columns, LINE_STYLES, strict=False):
             ax.plot(
                 run["t"], run[column], linestyle=style, color=cycle_colour(index), linewidth=1.1
             )
     handles: list[Line2D] = []
-    if label_legend:
+    if label_legend or len(runs) > 1:
         handles += [
             Line2D([], [], color=cycle_colour(i), label=label) for i, (label, _) in enumerate(runs)
         ]
@@ -179,7 +198,7 @@ def _draw_series(
             for name, style in zip(names, LINE_STYLES, strict=False)
         ]
     if handles:
-        ax.legend(handles=handles, loc="best")
+        outside_legend(ax, handles=handles)
     ax.set_xlabel("time t (s)")
     grid_lines(ax)
 
@@ -202,7 +221,7 @@ def plot_leader_follower_panels(
     out = Path(out)
     runs = _lf_runs(traj_paths, "plot_leader_follower_panels")
     with png_figure(out, nrows=2, ncols=2, figsize=PANEL_FIGSIZE) as (_, axes):
-        _draw_scene(axes[0, 0], runs, fov_deg, s_min, s_max)
+        labels = _draw_scene(axes[0, 0], runs, fov_deg, s_min, s_max)
         _draw_series(axes[0, 1], runs, ("reward",), ("r",), label_legend=True)
         axes[0, 1].set(ylabel="reward r_t (smooth min of h)", title="(b) reward")
         _draw_series(axes[1, 0], runs, ("v", "omega"), ("v (m/s)", "ω (rad/s)"), label_legend=False)
@@ -215,6 +234,7 @@ def plot_leader_follower_panels(
             label_legend=False,
         )
         axes[1, 1].set(ylabel="barrier value (normalised)", title="(d) barriers")
+        place_clear(axes[0, 0], labels)  # the time labels off the paths
     return out
 
 

@@ -18,7 +18,14 @@ import numpy as np
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.plots.read import csv_column, number, require
-from rfggd_cli.plots.style import cycle_colour, grid_lines, log_scale, png_figure, run_title
+from rfggd_cli.plots.style import (
+    cycle_colour,
+    grid_lines,
+    legend_below,
+    log_scale,
+    png_figure,
+    run_title,
+)
 from rfggd_cli.rundir import BEST_SO_FAR
 
 GRID_POINTS = 200  # budget points of the median curves
@@ -79,7 +86,7 @@ def plot_best_so_far(
             title=title or "best objective so far (median, inter-quartile band)",
         )
         grid_lines(ax)
-        ax.legend(loc="lower right")
+        legend_below(ax)
     return out
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.plots.read import number, require
-from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure, run_title
+from rfggd_cli.plots.style import cycle_colour, grid_lines, outside_legend, png_figure, run_title
 from rfggd_cli.rundir import ROBUSTNESS
 
 PANEL_FIGSIZE = (9.6, 4.0)  # inches, the two CDF panels
@@ -63,7 +63,7 @@ def plot_robustness(
         for ax in axes:
             ax.set_ylim(-0.02, 1.02)
             grid_lines(ax)
-            ax.legend(loc="upper left")
+            outside_legend(ax)
         fig.suptitle(title or "robustness on Monte Carlo samples of the true system")
     return out
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
 from matplotlib.animation import PillowWriter
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -124,6 +125,87 @@ def log_scale(ax: Axes, axis: str) -> None:
     target.set_minor_formatter(PlainLogFormatter(10.0, labelOnlyBase=False))
 
 
+def symlog_scale(ax: Axes, axis: str, linthresh: float) -> None:
+    """A symmetric-log ``axis`` of ``ax``: logarithmic above ``linthresh`` (> 0), linear
+    through zero below it, so that zeros are drawn next to positive values spanning decades;
+    labelled like :func:`log_scale`."""
+    (ax.set_xscale if axis == "x" else ax.set_yscale)("symlog", linthresh=linthresh, linscale=1.0)
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    target.set_major_formatter(PlainLogFormatter(10.0, linthresh=linthresh))
+    target.set_minor_formatter(PlainLogFormatter(10.0, labelOnlyBase=False, linthresh=linthresh))
+
+
+def outside_legend(ax: Axes, **options: Any) -> None:
+    """The legend of ``ax`` to the right of its frame, where it covers no data (constrained
+    layout makes room for it); ``options`` as for ``Axes.legend`` (``handles``, ``ncols``)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **options)
+
+
+LABEL_OFFSETS = tuple(
+    (dx * r, dy * r, ha, va)
+    for r in (5, 11, 18)
+    for dx, dy, ha, va in (
+        (0, -1, "center", "top"), (0, 1, "center", "bottom"),
+        (1, 0, "left", "center"), (-1, 0, "right", "center"),
+        (1, -1, "left", "top"), (-1, 1, "right", "bottom"),
+        (1, 1, "left", "bottom"), (-1, -1, "right", "top"),
+    )
+)  # fmt: skip  # points from the labelled point, nearest first
+
+
+def _drawn_points(ax: Axes) -> np.ndarray:
+    """Display coordinates of every data line of ``ax``: its vertices, and 24 points along
+    each segment of a line drawn with a line style, shape (n, 2)."""
+    parts = [np.empty((0, 2))]
+    for line in ax.lines:
+        xy = np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float)
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        if not len(xy):
+            continue
+        at = line.get_transform().transform(xy)
+        if line.get_linestyle() not in ("None", "", " ") and len(at) > 1:
+            steps = np.linspace(0.0, 1.0, 24)[:, None, None]
+            at = (at[:-1] + steps * (at[1:] - at[:-1])).reshape(-1, 2)
+        parts.append(at)
+    return np.concatenate(parts)
+
+
+def place_clear(ax: Axes, labels: Sequence[Any]) -> None:
+    """Move each annotation of ``labels`` (placed in offset points from its point) to the first
+    offset of LABEL_OFFSETS where no line of ``ax`` runs through it, nor an earlier label (the
+    first offset if none is clear). Draws the figure once to know where everything is: call it
+    when the figure is complete."""
+    if not labels:
+        return
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    points = _drawn_points(ax)
+    taken: list[Any] = []
+    for label in labels:
+        for dx, dy, ha, va in (*LABEL_OFFSETS, LABEL_OFFSETS[0]):
+            label.xyann = (dx, dy)
+            label.set_horizontalalignment(ha)
+            label.set_verticalalignment(va)
+            box = label.get_window_extent(renderer)
+            inside = (
+                (points[:, 0] > box.x0) & (points[:, 0] < box.x1)
+                & (points[:, 1] > box.y0) & (points[:, 1] < box.y1)
+            )  # fmt: skip
+            if not inside.any() and not any(box.overlaps(other) for other in taken):
+                break
+        taken.append(label.get_window_extent(renderer))
+
+
+def legend_below(ax: Axes, *, ncols: int = 2) -> None:
+    """The legend of ``ax`` (a one-axes figure's) under the figure's axes and colour bars, in
+    ``ncols`` columns: a figure legend that constrained layout makes room for, so it covers
+    no data and leaves the plot its width."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.figure.legend(handles, labels, loc="outside lower center", ncols=ncols, frameon=False)
+
+
 def grid_lines(ax: Axes) -> None:
     """Light grid lines for a line plot."""
     ax.grid(True, alpha=0.3, linewidth=0.6)
@@ -226,11 +308,15 @@ __all__ = [
     "cycle_colour",
     "grid_lines",
     "labelled",
+    "legend_below",
     "log_scale",
+    "outside_legend",
     "params_text",
+    "place_clear",
     "plain_power_label",
     "png_figure",
     "run_title",
     "save_gif",
     "save_png",
+    "symlog_scale",
 ]

@@ -26,7 +26,14 @@ from matplotlib.axes import Axes
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.plots.read import csv_column, flags, horizon_files, require
-from rfggd_cli.plots.style import cycle_colour, grid_lines, png_figure, row_style, run_title
+from rfggd_cli.plots.style import (
+    cycle_colour,
+    grid_lines,
+    outside_legend,
+    png_figure,
+    row_style,
+    run_title,
+)
 from rfggd_cli.rundir import TRAJECTORY, TRAJECTORY_INITIAL
 
 ACTIVE_MARGIN = 1e-9  # a bound row with a margin at most this is active
@@ -70,6 +77,20 @@ def _draw_bounds(ax: Axes, table: Mapping[str, Sequence[str]], name: str, colour
             ax.plot(t[active], u[active], "|", color=colour, markersize=5, alpha=0.7)
 
 
+def unit_groups(names: Sequence[str], units: Mapping[str, str]) -> list[tuple[list[str], str]]:
+    """The panels of ``names``: those of one declared unit share a panel (in the order of their
+    first name), those without a unit share one more; ``(names, unit or "")`` per panel."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(units.get(name, ""), []).append(name)
+    return [(group, unit) for unit, group in groups.items()]
+
+
+def _axis_text(kind: str, group: Sequence[str], unit: str) -> str:
+    """A panel's y label: "v (m/s)", "px, py (m)", or ``kind`` for names without a unit."""
+    return f"{', '.join(group)} ({unit})" if unit else kind
+
+
 def plot_trajectory(
     trajectory_csv: Path,
     out: Path,
@@ -77,11 +98,13 @@ def plot_trajectory(
     states: Sequence[str] | None = None,
     inputs: Sequence[str] | None = None,
     signals: Sequence[str] = (),
+    units: Mapping[str, str] | None = None,
     title: str | None = None,
 ) -> Path:
-    """States (top) and inputs with their bounds (bottom) against time t (s), the run-time
-    signals (state columns the controller reads but no dynamics moves) in a panel of their own
-    between them; returns ``out``.
+    """States (top), the run-time signals (state columns the controller reads but no dynamics
+    moves) and the inputs with their bounds (bottom) against time t (s), one panel per declared
+    unit (``units``: name -> unit, e.g. ``system.units``; the names without one share a
+    panel "state", "signal" or "input"), so that every axis holds one unit; returns ``out``.
 
     states/inputs: the column names (default: inferred, all series in the top panel).
     """
@@ -91,31 +114,37 @@ def plot_trajectory(
     t = csv_column(table, "t")
     if states is None:
         states, inputs = _inferred(table), []
+    units = dict(units or {})
     signals = [s for s in signals if s in table]
     states = [s for s in states if s in table and s not in signals]
     inputs = [u for u in (inputs or ()) if u in table]
-    t_fail = _failing_time(table)
-    rows = 3 if signals else 2
+    panels = [("state", g, unit, "-") for g, unit in unit_groups(states, units)]
+    panels += [("signal", g, unit, "-.") for g, unit in unit_groups(signals, units)]
+    panels += [("input", g, unit, "-") for g, unit in unit_groups(inputs, units)]
+    rows = max(2, len(panels))
     size = (TRAJECTORY_FIGSIZE[0], TRAJECTORY_FIGSIZE[1] * rows / 2)
     with png_figure(out, nrows=rows, figsize=size) as (_, axes):
-        top, bottom = axes[0], axes[-1]
-        for i, name in enumerate(states):
-            top.plot(t, csv_column(table, name), color=cycle_colour(i), linewidth=1.2, label=name)
-        for i, name in enumerate(signals):
-            axes[1].plot(t, csv_column(table, name), color=cycle_colour(i), linewidth=1.2,
-                         linestyle="-.", label=name)  # fmt: skip
-            axes[1].set(ylabel="signal")
-        for j, name in enumerate(inputs):
-            colour = cycle_colour(j)
-            bottom.plot(t, csv_column(table, name), color=colour, linewidth=1.2, label=name)
-            _draw_bounds(bottom, table, name, colour)
+        t_fail = _failing_time(table)
+        colours = {name: cycle_colour(i) for i, name in enumerate(states)}
+        colours |= {name: cycle_colour(i) for i, name in enumerate(signals)}
+        colours |= {name: cycle_colour(j) for j, name in enumerate(inputs)}
+        for ax, (kind, group, unit, style) in zip(axes, panels, strict=False):
+            for name in group:
+                ax.plot(t, csv_column(table, name), color=colours[name], linewidth=1.2,
+                        linestyle=style, label=name)  # fmt: skip
+                if kind == "input":
+                    _draw_bounds(ax, table, name, colours[name])
+            text = _axis_text(kind, group, unit)
+            if kind == "input":
+                text = f"{text}, bounds dashed" if unit else "input (bounds dashed)"
+            ax.set(ylabel=text)
         for ax in axes:
             _mark_failure(ax, t_fail, "0.3")
             grid_lines(ax)
             if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="best")
-        top.set(ylabel="state", title=title or "trajectory")
-        bottom.set(xlabel="time t (s)", ylabel="input (bounds dashed)")
+                outside_legend(ax)
+        axes[0].set(title=title or "trajectory")
+        axes[-1].set(xlabel="time t (s)")
     return out
 
 
@@ -181,7 +210,7 @@ def plot_barriers(
         for ax in axes:
             grid_lines(ax)
             if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="best", ncols=2)
+                outside_legend(ax)
     return out
 
 
@@ -211,6 +240,7 @@ def redraw_generic(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
             states=_names(metrics, "states"),
             inputs=_names(metrics, "inputs"),
             signals=_names(metrics, "signals") or (),
+            units=(metrics.get("info") or {}).get("units") or {},
             title=heading or None,
         ),
         plot_barriers(

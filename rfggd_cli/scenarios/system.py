@@ -179,6 +179,7 @@ def build(config: ExperimentConfig) -> Scenario:
             "plant_states": tuple(block.states),
             "signals": tuple(block.signals),
             "signals_of_t": system.of_time,
+            **({"units": dict(block.units)} if block.units else {}),
             **_scene(block),
         },
     )

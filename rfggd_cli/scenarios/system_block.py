@@ -110,6 +110,9 @@ class SystemConfig(ConfigModel):
     reward: Expr | None = None
     signals: list[Name] = Field(default_factory=list)  # run-time signals (module docstring)
     plane: PlaneConfig | None = None  # the scene figure's plane (unset: no scene)
+    units: dict[Name, Annotated[StrictStr, Field(min_length=1, max_length=32)]] = Field(
+        default_factory=dict
+    )  # {state or input: unit}: the figures' axis labels, one unit per axis
 
     def rate_names(self) -> list[str]:
         """Parameter names in the order they first appear (barriers, then CLFs)."""
@@ -164,7 +167,19 @@ def structure_problems(block: SystemConfig) -> list[str]:
                 f"{key}: rate {name!r} is also the name of one of the {declared[name]}; a rate "
                 "needs a name of its own (the rows would read ambiguously)"
             )
-    return problems + _plane_problems(block)
+    return problems + _plane_problems(block) + _unit_problems(block)
+
+
+def _unit_problems(block: SystemConfig) -> list[str]:
+    """``units:`` names states, signals and inputs, in text a figure can draw."""
+    names = [*block.states, *block.signals, *block.inputs]
+    out = []
+    for name, unit in block.units.items():
+        if name not in names:
+            out.append(f"units.{name}: {name!r} is not a state or an input (they are: "
+                       f"{', '.join(names)}){suggest(name, names)}")  # fmt: skip
+        out += [f"units.{name}: {why}" for why in _mathtext_problems(unit)]
+    return out
 
 
 def _plane_problems(block: SystemConfig) -> list[str]:

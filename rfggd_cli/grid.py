@@ -12,7 +12,9 @@ closed loop. Offline RFGGD iterations are a run-level procedure and are not appl
 heatmap shows where an initial θ lands (paper Fig. 3).
 
 Rows: the axis columns, ``time_to_infeasibility`` (steps; = steps when never infeasible),
-``feasible``, ``reward_sum`` (scenarios with a reward; exactly rounded sum, ``math.fsum``) and
+``feasible``, ``reward_sum`` (scenarios with a reward; exactly rounded sum, ``math.fsum``),
+``time_to_unsafety`` (where ``sweep.metrics`` lists it: the first step k, at most the time to
+infeasibility, whose state x_k has a barrier h < 0; steps + 1 when there is none) and
 ``status``: ``ok``, or the QP status at the first failing step (``infeasible``, ``unbounded``,
 ``failed`` for a numerical fault such as a NaN state or a solver failure after the Clarabel
 fallback), so faults are recorded, never turned into zeros.
@@ -63,6 +65,11 @@ def cell_values(points: Sequence[Sequence[float]], index: int) -> tuple[float, .
     return tuple(reversed(out))
 
 
+def wants_unsafety(config: ExperimentConfig) -> bool:
+    """Whether the sweep's cells record their time to unsafety (``sweep.metrics`` lists it)."""
+    return config.sweep is not None and "time_to_unsafety" in (config.sweep.metrics or ())
+
+
 def heatmap_columns(config: ExperimentConfig, scenario: Scenario) -> list[str]:
     """The columns of a heatmap's rows (module docstring)."""
     names = list(config.sweep.axes) if config.sweep else []
@@ -72,8 +79,21 @@ def heatmap_columns(config: ExperimentConfig, scenario: Scenario) -> list[str]:
         "time_to_infeasibility",
         "feasible",
         *(["reward_sum"] if has_reward else []),
+        *(["time_to_unsafety"] if wants_unsafety(config) else []),
         "status",
     ]
+
+
+def first_unsafe(scenario: Scenario, roll: Rollout, b: int) -> int:
+    """The first step k ≤ the time to infeasibility whose state x_k has a barrier h < 0, in a
+    recorded rollout; ``steps + 1`` if there is none (as ``Rollout.time_to_unsafe``)."""
+    last = min(int(roll.time_to_infeasibility[b]), roll.steps)
+    barriers = scenario.controller.barriers
+    for k in range(last + 1):
+        x = roll.x[k, b : b + 1]
+        if np.isfinite(x).all() and min(float(h.value(roll.t[k], x)[0]) for h in barriers) < 0:
+            return k
+    return roll.steps + 1
 
 
 def cell_adapts(config: ExperimentConfig) -> bool:
@@ -81,14 +101,14 @@ def cell_adapts(config: ExperimentConfig) -> bool:
     return config.adaptation.is_online() and config.adaptation.horizon > 0
 
 
-def summary(roll: Rollout, b: int, has_reward: bool) -> tuple:
+def summary(roll: Rollout, b: int, has_reward: bool, unsafe: int | None = None) -> tuple:
     """The row values of cell ``b`` of a rollout: time to infeasibility, feasible, the reward
-    sum (with a reward) and the status."""
+    sum (with a reward), the time to unsafety (where given) and the status."""
     tti = int(roll.time_to_infeasibility[b])
     feasible = tti >= roll.steps
     status = "ok" if feasible else QPStatus.label_of(roll.status[tti, b])
     reward = (math.fsum(roll.rewards[:tti, b].tolist()),) if has_reward else ()
-    return (tti, feasible, *reward, status)
+    return (tti, feasible, *reward, *(() if unsafe is None else (unsafe,)), status)
 
 
 def _cells(
@@ -138,15 +158,20 @@ def evaluate_cells(
     for members in groups.values():
         cfg, sc, _ = cells[members[0]]
         thetas = np.stack([cells[m][2] for m in members])
+        safety = wants_unsafety(config)  # (a cell's own config has no sweep block)
         if cell_adapts(cfg):
             res = run_online(sc, cfg.steps, cfg.adaptation.horizon, cfg.adapt_settings(),
                              theta0=thetas[0])  # fmt: skip
-            summaries = [summary(res.roll, 0, sc.reward is not None)]
+            unsafe = first_unsafe(sc, res.roll, 0) if safety else None
+            summaries = [summary(res.roll, 0, sc.reward is not None, unsafe)]
         else:
             x0s = np.stack([cells[m][1].x0 for m in members])
             roll = rollout(sc, thetas, cfg.steps, x0=x0s, backend=cfg.controller.backend,
-                           record=False)  # fmt: skip
-            summaries = [summary(roll, b, sc.reward is not None) for b in range(len(members))]
+                           record=False, safety=safety)  # fmt: skip
+            marks = roll.time_to_unsafe if safety else None
+            summaries = [summary(roll, b, sc.reward is not None,
+                                 None if marks is None else int(marks[b]))
+                         for b in range(len(members))]  # fmt: skip
         for m, summ in zip(members, summaries, strict=True):
             out[m] = [format_cell(v) for v in (*values[m], *summ)]
     return [r for r in out if r is not None]

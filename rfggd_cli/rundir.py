@@ -77,9 +77,17 @@ FIGURE_FILES = (
     "compare_follow.gif",
     "scene.png",
 )
+# each PNG figure also as vector graphics, where figures.format asks (rfggd_cli.config.figures)
+VECTOR_FIGURE_FILES = tuple(
+    f"{name.removesuffix('.png')}.{kind}"
+    for name in FIGURE_FILES
+    if name.endswith(".png")
+    for kind in ("pdf", "svg")
+)
 WRITTEN_FILES = (
     CONFIG, METRICS, INTERRUPTED, TRAJECTORY, TRAJECTORY_INITIAL, ITERATIONS, HEATMAP,
     ROBUST_ITERATIONS, ROBUSTNESS, HORIZONS, COMPARE, BEST_SO_FAR, COMPARE_TABLE, *FIGURE_FILES,
+    *VECTOR_FIGURE_FILES,
 )  # fmt: skip
 CHUNK_STORES = (CHUNKS, ROBUSTNESS_CHUNKS)  # the directories rfggd writes (rfggd_cli.chunks)
 
@@ -221,6 +229,7 @@ __all__ = [
     "RUN_MARKERS",
     "TRAJECTORY",
     "TRAJECTORY_INITIAL",
+    "VECTOR_FIGURE_FILES",
     "WRITTEN_FILES",
     "FigureDrawer",
     "default_output_dir",

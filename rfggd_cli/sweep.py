@@ -118,6 +118,10 @@ def run_sweep(
     require_cluster(scheduler, workers)
     start = time.perf_counter()
     scenario = build_scenario(config)
+    if scenario.reward is None and "reward_sum" in (config.sweep.metrics or ()):
+        raise ConfigError(
+            f"sweep.metrics: reward_sum needs a reward, and scenario {config.scenario} has none"
+        )
     columns = heatmap_columns(config, scenario)
     out = None if out_dir is None else Path(out_dir)
     store = ChunkStore(

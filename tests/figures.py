@@ -141,11 +141,13 @@ def assert_image_size(path: Path, drawing: Mapping[str, Any]) -> None:
 # -- Fig. 3: heatmap.png ---------------------------------------------------------------------------
 
 
-def _grid(tab: Mapping[str, Sequence[str]], names: Sequence[str]) -> tuple[list, dict]:
-    """Sorted distinct values per axis and {axis values: time to infeasibility}."""
+def _grid(
+    tab: Mapping[str, Sequence[str]], names: Sequence[str], column: str = "time_to_infeasibility"
+) -> tuple[list, dict]:
+    """Sorted distinct values per axis and {axis values: the column (time to infeasibility)}."""
     values = [sorted(set(num(tab, n).tolist())) for n in names]
     cells = {}
-    tti = num(tab, "time_to_infeasibility")
+    tti = num(tab, column)
     columns = [num(tab, n) for n in names]
     for i, t in enumerate(tti):
         cells[tuple(float(c[i]) for c in columns)] = float(t)
@@ -176,6 +178,9 @@ def check_mesh(
     *,
     vmax: float | None,
     fixed: Mapping[str, float] | None = None,
+    column: str = "time_to_infeasibility",
+    clim: tuple[float, float] | None = None,
+    cmap: str = "viridis",
 ) -> None:
     """The axes' QuadMesh is the (names[0], names[1]) plane of heatmap.csv: one cell per grid
     point, NaN where a point has no row, axis 0 along x, cell edges halfway between grid
@@ -183,7 +188,7 @@ def check_mesh(
     value). ``fixed``: the values of the other axes (the plane's)."""
     tab = table(heatmap_csv)
     axis_names = list(tab)[: list(tab).index("time_to_infeasibility")]
-    values, cells = _grid(tab, axis_names)
+    values, cells = _grid(tab, axis_names, column)
     fixed = dict(fixed or {})
     (mesh,) = of_type(ax, "QuadMesh")
     xs, ys = values[axis_names.index(names[0])], values[axis_names.index(names[1])]
@@ -201,8 +206,8 @@ def check_mesh(
     np.testing.assert_array_equal(corners[..., 0], np.tile(corners[0, :, 0], (rows, 1)))
     np.testing.assert_array_equal(corners[..., 1].T, np.tile(corners[:, 0, 1], (columns, 1)))
     top = vmax if vmax is not None else np.nanmax(expected)
-    assert mesh["clim"] == (0.0, max(float(top), 1.0))
-    assert mesh["cmap"] == "viridis"
+    assert mesh["clim"] == (clim or (0.0, max(float(top), 1.0)))
+    assert mesh["cmap"] == cmap
 
 
 def geometric(values: Sequence[float]) -> bool:
@@ -214,37 +219,89 @@ def geometric(values: Sequence[float]) -> bool:
     return bool(np.allclose(r, r[0], rtol=1e-6) and not np.allclose(np.diff(v), np.diff(v)[0]))
 
 
+PANELS = {  # per-cell metric: (panel title, colour bar label, colour map)
+    "time_to_infeasibility": ("time to infeasibility", "steps until infeasible", "viridis"),
+    "reward_sum": ("reward sum", "reward sum Σ r_t", "magma"),
+    "time_to_unsafety": ("time to unsafety", "steps until unsafe (h < 0)", "cividis"),
+}
+
+
+def heatmap_panels(run_dir: Path) -> list[str]:
+    """The metrics heatmap.png must show: sweep.metrics of config.yaml where heatmap.csv has
+    them, else those of PANELS in the file that vary over its cells, else the time to
+    infeasibility."""
+    import yaml
+
+    tab = table(run_dir / "heatmap.csv")
+    configured = (yaml.safe_load((run_dir / "config.yaml").read_text())["sweep"] or {}).get(
+        "metrics"
+    )
+    present = [name for name in PANELS if name in tab]
+    if configured:
+        return [name for name in configured if name in present]
+    varying = [n for n in present if len(set(num(tab, n)[np.isfinite(num(tab, n))])) > 1]
+    return varying or ["time_to_infeasibility"]
+
+
 def check_heatmap(run_dir: Path, labels: Sequence[str]) -> dict[str, Any]:
-    """heatmap.png of a sweep: the mesh (two or more axes: the plane of the first two at the
-    first value of the others) or the line (one axis) is heatmap.csv; ``labels`` are the
-    expected axis labels with units; colours and the horizon line at max_steps."""
+    """heatmap.png of a sweep: one panel per metric (:func:`heatmap_panels`), each the mesh (two
+    or more axes: the plane of the first two at the first value of the others) or the line (one
+    axis) of that column of heatmap.csv; ``labels`` are the expected axis labels with units;
+    colours (steps from 0 to the horizon, a reward over its range) and the horizon line at
+    max_steps."""
     d = drawn(run_dir / "heatmap.png")
     m = metrics(run_dir)
     tab = table(run_dir / "heatmap.csv")
     names = list(tab)[: list(tab).index("time_to_infeasibility")]
     assert names == m["axes"]
-    (ax,) = plot_axes(d)
-    assert ax["title"].startswith("time to infeasibility")
-    values, cells = _grid(tab, names)
-    if len(names) == 1:
-        line = labelled(ax, "time to infeasibility")
-        assert_xy(line, values[0], [cells[(v,)] for v in values[0]])
-        assert line["marker"] == "o"
-        assert_xy(labelled(ax, "horizon"), [0, 1], [m["max_steps"]] * 2)
-        assert labelled(ax, "horizon")["coords"] == "blended"
-        assert (ax["xlabel"], ax["ylabel"]) == (labels[0], "steps until infeasible")
-        assert ax["ylim"][0] == 0.0
+    shown = heatmap_panels(run_dir)
+    axes, bars = plot_axes(d), colorbars(d)
+    assert len(axes) == len(shown)
+    if len(shown) == 1:
+        assert axes[0]["title"].startswith(PANELS[shown[0]][0]) and not d["suptitle"]
+    else:
+        assert d["suptitle"].startswith("sweep")
+    if "time_to_infeasibility" not in shown:  # left out as the same in every cell: said so
+        (flat,) = set(tab["time_to_infeasibility"])
+        assert f"(T = {flat} steps in every cell)" in (d["suptitle"] or axes[0]["title"])
+    for k, (ax, metric) in enumerate(zip(axes, shown, strict=True)):
+        title, bar_label, cmap = PANELS[metric]
+        if len(shown) > 1:
+            assert ax["title"].startswith(title)
+        values, cells = _grid(tab, names, metric)
+        steps = metric != "reward_sum"
+        if len(names) == 1:
+            line = labelled(ax, title)
+            assert_xy(line, values[0], [cells[(v,)] for v in values[0]])
+            assert line["marker"] == "o"
+            if steps:
+                assert_xy(labelled(ax, "horizon"), [0, 1], [m["max_steps"]] * 2)
+                assert labelled(ax, "horizon")["coords"] == "blended"
+                top = max(max(cells.values()), m["max_steps"], 1.0)
+                assert ax["ylim"] == (-0.04 * top, 1.08 * top)  # T = 0 drawn inside the frame
+            assert (ax["xlabel"], ax["ylabel"]) == (labels[0], bar_label)
+            assert ax["xscale"] == ("log" if geometric(values[0]) else "linear")
+            continue
+        fixed = {n: values[i][0] for i, n in enumerate(names) if i >= 2}
+        plane = [v for key, v in cells.items()
+                 if all(key[i] == fixed[n] for i, n in enumerate(names) if i >= 2)]  # fmt: skip
+        plane = np.array(plane)[np.isfinite(plane)]
+        if metric == "reward_sum":
+            low, high = float(plane.min()), float(plane.max())
+            clim = (low, high if high > low else low + 1.0)
+        else:
+            top = m["max_steps"] + (metric == "time_to_unsafety")
+            clim = (0.0, float(top))
+        check_mesh(ax, run_dir / "heatmap.csv", names[:2], vmax=None, fixed=fixed,
+                   column=metric, clim=clim, cmap=cmap)  # fmt: skip
+        assert (ax["xlabel"], ax["ylabel"]) == tuple(labels[:2])
         assert ax["xscale"] == ("log" if geometric(values[0]) else "linear")
-        return d
-    fixed = {n: values[i][0] for i, n in enumerate(names) if i >= 2}
-    check_mesh(ax, run_dir / "heatmap.csv", names[:2], vmax=m["max_steps"], fixed=fixed)
-    assert (ax["xlabel"], ax["ylabel"]) == tuple(labels[:2])
-    assert ax["xscale"] == ("log" if geometric(values[0]) else "linear")
-    assert ax["yscale"] == ("log" if geometric(values[1]) else "linear")
-    for name, value in fixed.items():
-        assert f"{name} = {value:.4g}" in ax["title"]
-    (bar,) = colorbars(d)
-    assert bar["ylabel"] == "steps until infeasible"
+        assert ax["yscale"] == ("log" if geometric(values[1]) else "linear")
+        for name, value in fixed.items():
+            assert f"{name} = {value:.4g}" in ax["title"]
+        assert bars[k]["ylabel"] == bar_label
+    if len(names) > 1:
+        assert len(bars) == len(shown)
     return d
 
 

@@ -323,10 +323,12 @@ def test_plot_car_trajectories(tmp_path: Path) -> None:
     (ax,) = fig.plot_axes(drawn(out))
     for label, (a, b) in (("a = 3, b = 1", (3.0, 1.0)), ("a = b = 100", (100.0, 100.0))):
         rows = car_rollout(a, b)  # 91 and 142 feasible steps, then the failing one
-        line = fig.labelled(ax, label)
+        line = fig.labelled(ax, f"{label}, infeasible at step {len(rows) - 1}")
         fig.assert_xy(line, [r[1] for r in rows], [r[2] for r in rows])
-    notes = [t["text"] for t in ax["texts"]]
-    assert notes == ["infeasible at step 91", "infeasible at step 142"]
+    assert not ax["texts"]  # the failing steps are named in the legend, not over the lines
+    (legend,) = drawn(out)["legends"]
+    assert legend[-2:] == ["a = 3, b = 1, infeasible at step 91",
+                           "a = b = 100, infeasible at step 142"]  # fmt: skip
 
 
 def test_car_trajectory_with_nan_rows_does_not_crash(tmp_path: Path) -> None:
@@ -337,11 +339,10 @@ def test_car_trajectory_with_nan_rows_does_not_crash(tmp_path: Path) -> None:
     write_csv_atomic(path, CAR_COLUMNS, rows)
     assert_png(car.plot_car_trajectories([("θ", path)], tmp_path / "nan.png", c=C))
     (ax,) = fig.plot_axes(drawn(tmp_path / "nan.png"))
-    line = fig.labelled(ax, "θ")
+    line = fig.labelled(ax, "θ, infeasible at step 91")
     assert np.isnan(line["y"][10]) and np.isnan(line["y"][-1])  # drawn as gaps, not zeros
     (cross,) = [ln for ln in fig.unlabelled(ax) if ln["marker"] == "x"]
     fig.assert_xy(cross, [rows[-2][1]], [rows[-2][2]])  # the last finite state
-    assert [t["text"] for t in ax["texts"]] == ["infeasible at step 91"]
 
 
 def test_plot_iterates_and_tti(tmp_path: Path, heatmap_csv: Path) -> None:
@@ -374,7 +375,7 @@ def test_plot_iterates_and_tti(tmp_path: Path, heatmap_csv: Path) -> None:
     assert line["drawstyle"] == "steps-post"
     fig.assert_xy(fig.labelled(ax, "rejected candidate"), [2, 2], [20, np.nan])
     fig.assert_xy(fig.labelled(ax, "physical limit"), [0, 1], [142, 142])
-    assert ax["ylim"] == (0.0, 1.08 * 142)
+    assert ax["ylim"] == (-0.04 * 142, 1.08 * 142)  # a candidate with T = 0 drawn whole
 
 
 def test_iterates_of_one_global_start(tmp_path: Path) -> None:

@@ -33,6 +33,7 @@ from rfggd_cli.cli.options import (
     CompareWorkersOpt,
     ConfigArg,
     DebugOpt,
+    FormatOpt,
     HorizonsOpt,
     MethodsOpt,
     OutOpt,
@@ -94,6 +95,25 @@ def _load(
         return load_config(config_path, overrides or (), check_sweep=check_sweep)
 
 
+def _formats(text: str | None) -> list[str] | None:
+    """``--format png,pdf`` as a list (None without the option); ConfigError if unknown."""
+    if text is None:
+        return None
+    from rfggd_cli.config.figures import parse_formats
+
+    try:
+        return parse_formats(text)
+    except ValueError as exc:
+        raise ConfigError(f"--format: {exc}") from None
+
+
+def _with_format(overrides: Sequence[str] | None, text: str | None) -> list[str]:
+    """The ``--set`` overrides, with ``figures.format`` set by ``--format`` (after them)."""
+    formats = _formats(text)
+    extra = [f"figures.format=[{', '.join(formats)}]"] if formats else []
+    return [*(overrides or ()), *extra]
+
+
 def _checked(experiment: ExperimentConfig, *, run: bool = True) -> None:
     """Build a scenario of the user's own and run one step of it
     (:mod:`rfggd_cli.scenarios.check`), before a command prepares its directory or computes
@@ -139,6 +159,7 @@ def run(
     overrides: SetOpt = None,
     out: OutOpt = None,
     overwrite: OverwriteOpt = False,
+    figure_format: FormatOpt = None,
     workers: RunWorkersOpt = None,
     scheduler: RunSchedulerOpt = None,
     resume: RunResumeOpt = False,
@@ -161,7 +182,7 @@ def run(
         check_cluster_options(scheduler, workers)
         if resume and out is None:
             raise ConfigError("--resume: give --out DIR, the run directory to continue")
-        experiment = _load(config, overrides)
+        experiment = _load(config, _with_format(overrides, figure_format))
         method = experiment.adaptation.method
         require_method(method, f"adaptation.method {method}")
         if scheduler is not None:
@@ -190,6 +211,7 @@ def sweep(
     workers: SweepWorkersOpt = None,
     resume: SweepResumeOpt = False,
     overwrite: OverwriteOpt = False,
+    figure_format: FormatOpt = None,
     quiet: QuietOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -198,7 +220,7 @@ def sweep(
         check_cluster_options(scheduler, workers)
         if resume and out is None:
             raise ConfigError("--resume: give --out DIR, the sweep directory to continue")
-        experiment = _load(config, overrides, check_sweep=True)
+        experiment = _load(config, _with_format(overrides, figure_format), check_sweep=True)
         if experiment.sweep is None:
             from rfggd_cli.sweep import NO_SWEEP
 
@@ -235,6 +257,7 @@ def compare(
     overrides: SetOpt = None,
     out: OutOpt = None,
     overwrite: OverwriteOpt = False,
+    figure_format: FormatOpt = None,
     quiet: QuietOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -250,7 +273,7 @@ def compare(
         names = parse_methods(methods) if methods is not None else []
         charge = parse_sensitivity_cost(sensitivity_cost)
         check_budget(budget, seeds, names)
-        experiment = _load(config, overrides)
+        experiment = _load(config, _with_format(overrides, figure_format))
         _checked(experiment)
         _output_dir(session, config, "compare", out, overwrite=overwrite)
         with figure_drawer(ctx) as figures:  # the job is imported after the fork
@@ -267,9 +290,16 @@ def compare(
 
 @app.command()
 @reflowed
-def plot(run_dir: RunDirArg, quiet: QuietOpt = False, debug: DebugOpt = False) -> None:
-    """Redraw the figures of a run directory from its CSV files."""
+def plot(
+    run_dir: RunDirArg,
+    figure_format: FormatOpt = None,
+    quiet: QuietOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Redraw the figures of a run directory from its CSV files (in the formats of its
+    figures.format, or of --format)."""
     with reported(debug) as session:
+        formats = _formats(figure_format)
         if not run_dir.exists():
             raise ConfigError(f"{run_dir}: no such directory")
         if not run_dir.is_dir():
@@ -280,7 +310,7 @@ def plot(run_dir: RunDirArg, quiet: QuietOpt = False, debug: DebugOpt = False) -
         session.hold(claim_directory(run_dir), output=False)  # no other command writes it now
         _note_incomplete(run_dir)
 
-        written = redraw(run_dir)
+        written = redraw(run_dir, formats=formats)
         if not quiet:
             for path in written:
                 typer.echo(f"wrote {path}")

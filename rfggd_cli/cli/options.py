@@ -49,6 +49,16 @@ OverwriteOpt = Annotated[
         "(files rfggd did not write are kept, and never written over).",
     ),
 ]
+FormatOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--format",
+        metavar="FORMATS",
+        help="Figure formats, e.g. png,pdf,svg: every figure is also written as PDF and SVG "
+        "next to its PNG (the PNG always; animations stay GIF). Sets figures.format.",
+        show_default=False,
+    ),
+]
 QuietOpt = Annotated[
     bool,
     typer.Option("--quiet", "-q", help="No progress bars or tables; errors are still printed."),
@@ -164,6 +174,7 @@ __all__ = [
     "CompareWorkersOpt",
     "ConfigArg",
     "DebugOpt",
+    "FormatOpt",
     "HorizonsOpt",
     "InitDirArg",
     "InitListOpt",

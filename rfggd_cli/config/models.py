@@ -50,6 +50,7 @@ from rfggd_cli.config.base import (
     NonNegFloat,
     PositiveFloat,
 )
+from rfggd_cli.config.figures import FiguresConfig
 from rfggd_cli.config.limits import count_problems, workers_problem
 from rfggd_cli.config.messages import validation_problems
 from rfggd_cli.config.registry import find_scenario, scenario_names
@@ -129,6 +130,7 @@ class ExperimentConfig(ConfigModel):
     sweep: SweepConfig | None = None
     uncertainty: UncertaintyConfig | None = None
     signals: dict[str, Expression] | None = None  # run-time signal -> s(t, x), :mod:`.signals`
+    figures: FiguresConfig = Field(default_factory=FiguresConfig)  # formats, :mod:`.figures`
     _block: Any = PrivateAttr(default=None)
     _sweep_problems: list[str] = PrivateAttr(default_factory=list)
 

@@ -87,6 +87,10 @@ def scheduler_problem(text: str) -> str | None:
     return f"expected a Dask scheduler address like tcp://host:8786, got {text!r}"
 
 
+SWEEP_METRICS = ("time_to_infeasibility", "reward_sum", "time_to_unsafety")
+SweepMetric = Literal["time_to_infeasibility", "reward_sum", "time_to_unsafety"]
+
+
 class SweepConfig(ConfigModel):
     """A parameter grid: axes in config order, the last axis varying fastest."""
 
@@ -95,6 +99,16 @@ class SweepConfig(ConfigModel):
     workers: PositiveInt | None = None
     chunk_size: PositiveInt = 2500
     max_cells: PositiveInt = 1_000_000
+    # per-cell metrics drawn as heatmap panels (None: the informative ones, heatmap.png)
+    metrics: Annotated[list[SweepMetric], Field(min_length=1)] | None = None
+
+    @field_validator("metrics")
+    @classmethod
+    def _once_each(cls, value: list[str] | None) -> list[str] | None:
+        twice = sorted({m for m in value or () if value is not None and value.count(m) > 1})
+        if twice:
+            raise ValueError(f"lists {', '.join(twice)} more than once")
+        return value
 
     @field_validator("scheduler")
     @classmethod
@@ -130,4 +144,4 @@ class SweepConfig(ConfigModel):
         return math.prod(self.grid_shape())
 
 
-__all__ = ["AxisSpec", "SweepConfig", "is_scheduler_address", "scheduler_problem"]
+__all__ = ["SWEEP_METRICS", "AxisSpec", "SweepConfig", "is_scheduler_address", "scheduler_problem"]

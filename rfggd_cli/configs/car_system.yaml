@@ -8,7 +8,6 @@ system:
   name: car (expressions)
   states: [x]            # m, our car
   inputs: [u]            # m/s
-  units: {x: m, u: m/s}   # axis labels: one unit per axis
   constants: {c: 0.3}    # m/s, speed of the front vehicle (the rear one moves at 1 m/s)
   x0: [0.5]
   f: ["0"]

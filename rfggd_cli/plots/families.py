@@ -27,13 +27,12 @@ The scenario is read from ``metrics.json`` (or, for a directory without one, fro
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from rfggd_cli.config.figures import FORMATS
 from rfggd_cli.config.registry import find_scenario
 from rfggd_cli.config.spec import FigureDraw
 from rfggd_cli.errors import ConfigError
@@ -42,14 +41,14 @@ from rfggd_cli.plots.consistency import check_tables
 from rfggd_cli.plots.heatmap import redraw_sweep
 from rfggd_cli.plots.iterates import redraw_iterates, redraw_tti
 from rfggd_cli.plots.methods import redraw_best_so_far
-from rfggd_cli.plots.read import read_metrics
+from rfggd_cli.plots.read import read_config, read_metrics
 from rfggd_cli.plots.robustness import redraw_robustness
 from rfggd_cli.plots.scene import redraw_scene
+from rfggd_cli.plots.style import figure_formats
 from rfggd_cli.plots.trajectory import redraw_generic
 from rfggd_cli.rundir import (
     BEST_SO_FAR,
     COMPARE,
-    CONFIG,
     HEATMAP,
     HORIZONS,
     ITERATIONS,
@@ -80,11 +79,15 @@ def _scenario_figures(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
 
 def _configured_scenario(run_dir: Path) -> str | None:
     """``scenario:`` of the directory's config.yaml, if it can be read."""
-    try:
-        data = yaml.safe_load((run_dir / CONFIG).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return None
-    return data.get("scenario") if isinstance(data, dict) else None
+    return read_config(run_dir).get("scenario")
+
+
+def configured_formats(run_dir: Path) -> list[str]:
+    """``figures.format`` of the directory's config.yaml (the known formats of it), else png."""
+    figures = read_config(run_dir).get("figures")
+    listed = figures.get("format") if isinstance(figures, dict) else None
+    known = [f for f in listed if f in FORMATS] if isinstance(listed, list) else []
+    return known or ["png"]
 
 
 @dataclass(frozen=True)
@@ -119,8 +122,14 @@ FIGURES = (
 )
 
 
-def redraw(run_dir: Path, metrics: Mapping[str, Any] | None = None) -> list[Path]:
-    """(Re)draw every figure a run, sweep or compare directory supports; returns the paths.
+def redraw(
+    run_dir: Path,
+    metrics: Mapping[str, Any] | None = None,
+    formats: Sequence[str] | None = None,
+) -> list[Path]:
+    """(Re)draw every figure a run, sweep or compare directory supports; returns the paths
+    (the PNGs and GIFs; each PNG also in the vector formats of ``formats``, default the
+    directory's ``figures.format``).
 
     ``metrics`` replaces ``metrics.json`` (a run draws its figures before it writes
     metrics.json, last). Without it (``rfggd plot``), every table drawn is first checked
@@ -133,7 +142,8 @@ def redraw(run_dir: Path, metrics: Mapping[str, Any] | None = None) -> list[Path
     if metrics is None:  # a redraw from disk: its tables must be those metrics.json describes
         metrics = read_metrics(run_dir)
         check_tables(run_dir, metrics)
-    return [path for _, paths in redraw_ready(run_dir, metrics, set()) for path in paths]
+    drawn = redraw_ready(run_dir, metrics, set(), formats=formats)
+    return [path for _, paths in drawn for path in paths]
 
 
 def has_artifacts(run_dir: Path) -> bool:
@@ -146,12 +156,14 @@ def redraw_ready(
     metrics: Mapping[str, Any] | None,
     done: set[int],
     pending: Collection[str] = (),
+    formats: Sequence[str] | None = None,
 ) -> list[tuple[int, list[Path]]]:
     """Draw the figure families of ``FIGURES`` (by index) that apply, are not in ``done`` and
     read none of the ``pending`` artifacts (not written yet); adds them to ``done``. Returns
     ``(index, paths)`` per family drawn, in table order. A command that writes its artifacts
     over time draws in waves this way (:mod:`rfggd_cli.figure_process`): once with the
-    artifacts still to come as ``pending``, once at the end with none.
+    artifacts still to come as ``pending``, once at the end with none. ``formats``: as for
+    :func:`redraw`.
     """
     run_dir = Path(run_dir)
     metrics = dict(metrics) if metrics is not None else read_metrics(run_dir)
@@ -162,7 +174,8 @@ def redraw_ready(
         if k not in done and not rule.inputs() & waiting and rule.applies(run_dir)
     ]
     drawn = []
-    for k in ready:
-        drawn.append((k, FIGURES[k].draw(run_dir, metrics)))
-        done.add(k)
+    with figure_formats(formats or configured_formats(run_dir)):
+        for k in ready:
+            drawn.append((k, FIGURES[k].draw(run_dir, metrics)))
+            done.add(k)
     return drawn

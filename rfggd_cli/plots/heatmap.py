@@ -19,10 +19,28 @@ from matplotlib.collections import QuadMesh
 
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.plots.read import TTI, csv_column, floats, fmt, n_rows, number, require
-from rfggd_cli.plots.style import grid_lines, log_scale, outside_legend, png_figure, run_title
+from rfggd_cli.plots.read import (
+    TTI,
+    csv_column,
+    floats,
+    fmt,
+    n_rows,
+    number,
+    read_config,
+    require,
+)
+from rfggd_cli.plots.style import (
+    FIGSIZE,
+    HEADROOM,
+    grid_lines,
+    log_scale,
+    outside_legend,
+    png_figure,
+    run_title,
+)
 from rfggd_cli.rundir import HEATMAP
 
+FLOOR = 0.04  # y range below zero of a line of steps, of its top: room for markers at 0
 GEOMETRIC_RTOL = 1e-6  # relative tolerance on constant log-steps of a geometric (log) axis
 CMAP = matplotlib.colormaps["viridis"].with_extremes(bad="0.82")
 _NON_RATE_AXES = {"dt": "s", "steps": "steps"}
@@ -44,19 +62,22 @@ def _axis_index(cells: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
     return np.array(labels, dtype=object), np.array([lookup[cell] for cell in cells], dtype=int)
 
 
-def heatmap_grid(heatmap_csv: Path) -> tuple[list[str], list[np.ndarray], np.ndarray]:
-    """A sweep's ``heatmap.csv`` as a dense grid.
+def heatmap_grid(
+    heatmap_csv: Path, column: str = TTI
+) -> tuple[list[str], list[np.ndarray], np.ndarray]:
+    """A sweep's ``heatmap.csv`` as a dense grid of ``column`` (a per-cell metric).
 
     The axis columns are the columns before ``time_to_infeasibility``. Returns
     ``(axis_names, axis_values, values)``: ``axis_values[d]`` holds the distinct values of axis
     d (sorted when numeric) and ``values`` has shape ``(len(axis_values[0]), ...)`` with
-    ``values[i, j, ...]`` the time to infeasibility (steps) of the row whose axis 0 equals
+    ``values[i, j, ...]`` the ``column`` value (the time to infeasibility, steps, by
+    default) of the row whose axis 0 equals
     ``axis_values[0][i]``, axis 1 equals ``axis_values[1][j]``, …; grid points without a row
     are NaN. The row order of the file does not matter.
     """
     heatmap_csv = Path(heatmap_csv)
     table = read_csv(heatmap_csv)
-    require(table, (TTI,), heatmap_csv)
+    require(table, (TTI, column), heatmap_csv)
     names = list(table)[: list(table).index(TTI)]
     if not names:
         raise ConfigError(f"{heatmap_csv}: expected axis columns before {TTI}, got none")
@@ -64,7 +85,7 @@ def heatmap_grid(heatmap_csv: Path) -> tuple[list[str], list[np.ndarray], np.nda
         raise ConfigError(f"{heatmap_csv}: expected at least one grid point, got none")
     axes = [_axis_index(table[name]) for name in names]
     values = np.full(tuple(len(axis_values) for axis_values, _ in axes), np.nan)
-    values[tuple(index for _, index in axes)] = csv_column(table, TTI)
+    values[tuple(index for _, index in axes)] = csv_column(table, column)
     return names, [axis_values for axis_values, _ in axes], values
 
 
@@ -116,11 +137,14 @@ def draw_heatmap_mesh(
     values_2d: np.ndarray,
     *,
     vmax: float | None = None,
+    vmin: float = 0.0,
+    cmap: Any = CMAP,
 ) -> QuadMesh:
     """Draw ``values_2d[i, j]`` (shape (n0, n1)) as a cell at (axis 0 = x_i, axis 1 = y_j).
 
-    Colour = time to infeasibility from 0 to ``vmax`` (default: the largest value); NaN cells
-    are grey. Returns the mesh (its array is ``values_2d.T``, rows along the y axis).
+    Colour = the value (the time to infeasibility) from ``vmin`` to ``vmax`` (default: 0 to
+    the largest value, at least 1); NaN cells are grey. Returns the mesh (its array is
+    ``values_2d.T``, rows along the y axis).
     """
     (xs, x_ticks, x_log), (ys, y_ticks, y_log) = map(_axis_coordinates, axis_values[:2])
     finite = values_2d[np.isfinite(values_2d)]
@@ -129,14 +153,15 @@ def draw_heatmap_mesh(
         _cell_edges(xs, log=x_log),
         _cell_edges(ys, log=y_log),
         np.ma.masked_invalid(values_2d.T),
-        cmap=CMAP,
-        vmin=0.0,
-        vmax=max(top, 1.0),
+        cmap=cmap,
+        vmin=vmin,
+        vmax=max(top, vmin + 1.0) if vmin == 0.0 else top,
         shading="flat",
     )
     # clipped to the axes, so it cannot widen the layout; measuring every cell (log axes
     # transform each one) would cost more than the rest of the figure
     mesh.set_in_layout(False)
+    mesh.set_rasterized(True)  # in a PDF or SVG an image, not a polygon per cell
     for log, ticks, axis, set_ticks, coords in (
         (x_log, x_ticks, "x", ax.set_xticks, xs),
         (y_log, y_ticks, "y", ax.set_yticks, ys),
@@ -168,56 +193,142 @@ def plane_of(
 
 
 def _draw_sweep_line(
-    ax: Axes, name: str, axis_values: np.ndarray, values: np.ndarray, max_steps: int | None
+    ax: Axes,
+    name: str,
+    axis_values: np.ndarray,
+    values: np.ndarray,
+    max_steps: int | None,
+    metric: str = TTI,
 ) -> None:
-    """A one-axis sweep: time to infeasibility against the axis value."""
+    """A one-axis sweep: ``metric`` (the time to infeasibility) against the axis value."""
     xs, ticks, log = _axis_coordinates(axis_values)
-    ax.plot(xs, values, marker="o", markersize=3, color="C0", label="time to infeasibility")
-    if max_steps is not None:
+    label, _, _ = METRICS[metric]
+    ax.plot(xs, values, marker="o", markersize=3, color="C0", label=label)
+    steps = metric != "reward_sum"
+    if max_steps is not None and steps:
         ax.axhline(max_steps, linestyle="--", color="0.35", linewidth=1, label="horizon")
     if log:
         log_scale(ax, "x")
     if ticks is not None:
         ax.set_xticks(xs, ticks)
-    ax.set_ylim(bottom=0.0)
-    ax.set(xlabel=axis_label(name), ylabel="steps until infeasible")
+    if steps:
+        top = np.nanmax([*values.ravel(), max_steps or 0, 1.0])
+        ax.set_ylim(-FLOOR * top, HEADROOM * top)
+    ax.set(xlabel=axis_label(name), ylabel=METRICS[metric][1])
     grid_lines(ax)
     outside_legend(ax)
 
 
+METRICS = {  # per-cell metric: (what it is, its colour bar's label, colour map)
+    TTI: ("time to infeasibility", "steps until infeasible", CMAP),
+    "reward_sum": ("reward sum", "reward sum Σ r_t", matplotlib.colormaps["magma"]
+                   .with_extremes(bad="0.82")),
+    "time_to_unsafety": ("time to unsafety", "steps until unsafe (h < 0)",
+                         matplotlib.colormaps["cividis"].with_extremes(bad="0.82")),
+}  # fmt: skip
+
+
+def panel_metrics(heatmap_csv: Path, configured: Sequence[str] | None = None) -> list[str]:
+    """The metrics heatmap.png draws, one panel each: ``configured`` (``sweep.metrics``) where
+    the file has them; by default those of SWEEP_METRICS the file has that vary over the
+    cells (a flat time-to-infeasibility map beside a varying reward shows the reward), or the
+    time to infeasibility alone when none varies."""
+    table = read_csv(Path(heatmap_csv))
+    present = [m for m in METRICS if m in table]
+    if configured:
+        return [m for m in configured if m in present] or [TTI]
+    varying = []
+    for metric in present:
+        values = csv_column(table, metric)
+        finite = values[np.isfinite(values)]
+        if finite.size and finite.min() != finite.max():
+            varying.append(metric)
+    return varying or [TTI]
+
+
+def _draw_panel(fig: Any, ax: Axes, heatmap_csv: Path, metric: str, max_steps: int | None) -> str:
+    """One metric's map (or line, for one axis) into ``ax``; returns the note naming the
+    fixed axes of a plane of a grid of more than two."""
+    names, axis_values, values = heatmap_grid(heatmap_csv, metric)
+    if len(names) == 1:
+        _draw_sweep_line(ax, names[0], axis_values[0], values, max_steps, metric)
+        return ""
+    plane, note = plane_of(names, axis_values, values, 0, 1)
+    _, label, cmap = METRICS[metric]
+    if metric == "reward_sum":
+        finite = plane[np.isfinite(plane)]
+        low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+        mesh = draw_heatmap_mesh(ax, names, axis_values, plane, vmin=low,
+                                 vmax=high if high > low else low + 1.0, cmap=cmap)  # fmt: skip
+    else:
+        top = None if max_steps is None else max_steps + (metric == "time_to_unsafety")
+        mesh = draw_heatmap_mesh(ax, names, axis_values, plane, vmax=top, cmap=cmap)
+    fig.colorbar(mesh, ax=ax, label=label)
+    return note
+
+
 def plot_heatmap(
-    heatmap_csv: Path, out: Path, *, title: str | None = None, max_steps: int | None = None
+    heatmap_csv: Path,
+    out: Path,
+    *,
+    title: str | None = None,
+    max_steps: int | None = None,
+    metrics: Sequence[str] = (TTI,),
 ) -> Path:
-    """Paper Fig. 3: time to infeasibility (steps) over a sweep grid.
+    """Paper Fig. 3: time to infeasibility (steps) over a sweep grid, and a panel of the same
+    axes for each other metric of ``metrics`` (:func:`panel_metrics`).
 
     Two axes: a colour map with the first axis on x and the second on y, one cell per grid
-    point, colour scale 0 … ``max_steps``. One axis: a line plot. More axes: the plane of the
-    first two at the first value of the others (named in the title). Returns ``out``.
+    point, colour scale 0 … ``max_steps`` (a reward: its range). One axis: a line plot. More
+    axes: the plane of the first two at the first value of the others (named in the title).
+    Returns ``out``.
     """
-    out = Path(out)
-    names, axis_values, values = heatmap_grid(Path(heatmap_csv))
-    heading = title or "time to infeasibility"
-    with png_figure(out) as (fig, ax):
-        if len(names) == 1:
-            _draw_sweep_line(ax, names[0], axis_values[0], values, max_steps)
-        else:
-            plane, note = plane_of(names, axis_values, values, 0, 1)
-            heading += note
-            mesh = draw_heatmap_mesh(ax, names, axis_values, plane, vmax=max_steps)
-            fig.colorbar(mesh, ax=ax, label="steps until infeasible")
-        ax.set_title(heading)
+    out, heatmap_csv = Path(out), Path(heatmap_csv)
+    metrics = list(metrics) or [TTI]
+    n = len(metrics)
+    one_axis = len(heatmap_grid(heatmap_csv)[0]) == 1
+    shape = (n, 1) if one_axis else (1, n)
+    size = (
+        (FIGSIZE[0], FIGSIZE[1] * n * 0.75) if one_axis and n > 1 else (FIGSIZE[0] * n, FIGSIZE[1])
+    )
+    with png_figure(out, nrows=shape[0], ncols=shape[1], figsize=size) as (fig, axes):
+        axes = np.atleast_1d(axes)
+        for ax, metric in zip(axes, metrics, strict=True):
+            note = _draw_panel(fig, ax, heatmap_csv, metric, max_steps)
+            if n == 1:
+                ax.set_title((title or "time to infeasibility") + note)
+            else:
+                ax.set_title(METRICS[metric][0] + note)
+        if n > 1:
+            fig.suptitle(title or "sweep")
     return out
+
+
+def _flat_note(run_dir: Path, shown: Sequence[str]) -> str:
+    """" (T = 30 steps in every cell)" when the time to infeasibility is left out for being the
+    same in every cell, else ""."""
+    if TTI in shown:
+        return ""
+    values = csv_column(read_csv(run_dir / HEATMAP), TTI)
+    finite = values[np.isfinite(values)]
+    return f" (T = {fmt(finite[0])} steps in every cell)" if finite.size else ""
 
 
 def redraw_sweep(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """heatmap.png of a sweep directory."""
     title = run_title(metrics, exclude=metrics.get("axes") or ())
     max_steps = number(metrics.get("max_steps"), math.nan)
+    sweep = read_config(run_dir).get("sweep")
+    configured = sweep.get("metrics") if isinstance(sweep, dict) else None
+    shown = panel_metrics(run_dir / HEATMAP, configured if isinstance(configured, list) else None)
+    heading = METRICS[shown[0]][0] if len(shown) == 1 else "sweep"
+    heading = ", ".join(part for part in (heading, title) if part) + _flat_note(run_dir, shown)
     return [
         plot_heatmap(
             run_dir / HEATMAP,
             run_dir / "heatmap.png",
-            title=f"time to infeasibility, {title}" if title else None,
+            title=heading,
             max_steps=int(max_steps) if math.isfinite(max_steps) else None,
+            metrics=shown,
         )
     ]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.rundir import METRICS
+from rfggd_cli.rundir import CONFIG, METRICS
 
 TTI = "time_to_infeasibility"
 _HORIZON_FILE = re.compile(r"^trajectory_H(-?\d+)\.csv$")  # rundir.trajectory_at_horizon
@@ -62,6 +62,17 @@ def require(table: Mapping[str, Sequence[str]], names: Sequence[str], path: Path
     if missing:
         found = ", ".join(table) or "none"
         raise ConfigError(f"{path}: expected column(s) {', '.join(missing)}, got columns: {found}")
+
+
+def read_config(run_dir: Path) -> dict[str, Any]:
+    """The directory's config.yaml as data ({} if it cannot be read: figures draw without it)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load((Path(run_dir) / CONFIG).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 def read_metrics(run_dir: Path) -> dict[str, Any]:
@@ -196,6 +207,7 @@ __all__ = [
     "horizon_files",
     "n_rows",
     "number",
+    "read_config",
     "read_metrics",
     "require",
 ]

@@ -64,6 +64,33 @@ def row_style(k: int) -> tuple[str, str]:
     ]
 
 
+VECTOR_RC = {"svg.fonttype": "none", "svg.hashsalt": "rfggd", "pdf.fonttype": 42}
+VECTOR_METADATA = {"pdf": {"CreationDate": None, "Producer": None},
+                   "svg": {"Date": None}}  # fmt: skip  # the same figure: the same bytes
+_FORMATS: tuple[str, ...] = ("png",)  # what png_figure writes (figure_formats)
+
+
+@contextlib.contextmanager
+def figure_formats(formats: Sequence[str]) -> Iterator[None]:
+    """Within the block, every figure of :func:`png_figure` is also written in each vector
+    format of ``formats`` ("pdf", "svg"; the PNG always), next to its PNG."""
+    global _FORMATS
+    before, _FORMATS = _FORMATS, ("png", *(f for f in formats if f != "png"))
+    try:
+        yield
+    finally:
+        _FORMATS = before
+
+
+def save_vector(fig: Figure, out: Path, kind: str) -> None:
+    """``fig`` as a PDF or SVG file at ``out``, atomically; texts stay text (SVG) or embedded
+    TrueType (PDF), and no date is written, so a redraw writes the same bytes."""
+    buffer = io.BytesIO()
+    with plt.rc_context(VECTOR_RC):
+        fig.savefig(buffer, format=kind, metadata=VECTOR_METADATA[kind])
+    write_bytes_atomic(out, buffer.getvalue())
+
+
 def save_png(fig: Figure, out: Path) -> None:
     """Render ``fig`` to PNG bytes in memory and write them to ``out`` atomically."""
     buffer = io.BytesIO()
@@ -76,7 +103,8 @@ def save_png(fig: Figure, out: Path) -> None:
 def png_figure(
     out: Path, *, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = FIGSIZE
 ) -> Iterator[tuple[Figure, Any]]:
-    """A new figure (and its axes) that is written to ``out`` on a clean exit; always closed.
+    """A new figure (and its axes) that is written to ``out`` on a clean exit (and in each
+    vector format of :func:`figure_formats` next to it); always closed.
 
     What it drew is recorded for :func:`drawn` once the file is written.
     """
@@ -85,8 +113,13 @@ def png_figure(
         try:
             yield fig, axes
             save_png(fig, out)
-            if recording():
-                _record(out, {"kind": "png", "dpi": DPI, **describe_figure(fig)})
+            description = describe_figure(fig) if recording() else None
+            for kind in _FORMATS[1:]:
+                save_vector(fig, out.with_suffix(f".{kind}"), kind)
+            if description is not None:
+                _record(out, {"kind": "png", "dpi": DPI, **description})
+                for kind in _FORMATS[1:]:
+                    _record(out.with_suffix(f".{kind}"), {"kind": kind, **description})
         finally:
             plt.close(fig)
 
@@ -306,6 +339,7 @@ __all__ = [
     "RC",
     "PlainLogFormatter",
     "cycle_colour",
+    "figure_formats",
     "grid_lines",
     "labelled",
     "legend_below",
@@ -318,5 +352,6 @@ __all__ = [
     "run_title",
     "save_gif",
     "save_png",
+    "save_vector",
     "symlog_scale",
 ]

@@ -167,7 +167,8 @@ def structure_problems(block: SystemConfig) -> list[str]:
                 f"{key}: rate {name!r} is also the name of one of the {declared[name]}; a rate "
                 "needs a name of its own (the rows would read ambiguously)"
             )
-    return problems + _plane_problems(block) + _unit_problems(block)
+    problems += _plane_problems(block)
+    return problems or _unit_problems(block)  # units of names that are wrong: said after them
 
 
 def _unit_problems(block: SystemConfig) -> list[str]:

@@ -305,8 +305,8 @@ def plot_heatmap(
 
 
 def _flat_note(run_dir: Path, shown: Sequence[str]) -> str:
-    """" (T = 30 steps in every cell)" when the time to infeasibility is left out for being the
-    same in every cell, else ""."""
+    """The note " (T = 30 steps in every cell)" when the time to infeasibility is left out for
+    being the same in every cell, else ""."""
     if TTI in shown:
         return ""
     values = csv_column(read_csv(run_dir / HEATMAP), TTI)

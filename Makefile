@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run test test-slow test-all lint bench reproduce clean
+.PHONY: setup run test test-slow test-all lint bench reproduce clean chromium
 
 setup: $(STAMP)
 
@@ -25,10 +25,15 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -x
 
-test-slow: $(STAMP)
+test-slow: $(STAMP) chromium
 	$(BIN)/python -m pytest -q -m slow
 
-test-all: $(STAMP)
+# the slow report test opens the pages in a real headless browser: Debian's chromium
+chromium:
+	command -v chromium >/dev/null 2>&1 || { apt-get update -q && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; }
+
+test-all: $(STAMP) chromium
 	$(BIN)/python -m pytest -q -m "slow or not slow"
 
 lint: $(STAMP)

@@ -76,6 +76,7 @@ _LEGACY_ARTIFACTS = (
     "robustness.png",
     "robust_iterations.csv",
     "scene.png",
+    "report.html",
 )
 # the temporary files of rfggd's atomic writes (tempfile.mkstemp: 8 random characters)
 _TEMP_FILE = re.compile(rf"^{re.escape(TMP_PREFIX)}(probe-)?[a-z0-9_]{{8}}(-.+)?$")

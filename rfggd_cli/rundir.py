@@ -28,6 +28,7 @@ from typing import Any, Protocol
 
 from rfggd_cli.artifacts import read_json_object, unrecord, write_json_atomic, write_text_atomic
 from rfggd_cli.errors import ConfigError, RfggdError
+from rfggd_cli.provenance import provenance
 
 # -- the artifact-name table -------------------------------------------------------------------
 
@@ -84,10 +85,11 @@ VECTOR_FIGURE_FILES = tuple(
     if name.endswith(".png")
     for kind in ("pdf", "svg")
 )
+REPORT = "report.html"  # the directory's page, `rfggd report` (rfggd_cli.report)
 WRITTEN_FILES = (
     CONFIG, METRICS, INTERRUPTED, TRAJECTORY, TRAJECTORY_INITIAL, ITERATIONS, HEATMAP,
     ROBUST_ITERATIONS, ROBUSTNESS, HORIZONS, COMPARE, BEST_SO_FAR, COMPARE_TABLE, *FIGURE_FILES,
-    *VECTOR_FIGURE_FILES,
+    *VECTOR_FIGURE_FILES, REPORT,
 )  # fmt: skip
 CHUNK_STORES = (CHUNKS, ROBUSTNESS_CHUNKS)  # the directories rfggd writes (rfggd_cli.chunks)
 
@@ -168,7 +170,8 @@ def finish_directory(
     out_dir: Path, metrics: dict[str, Any], start: float, figures: FigureDrawer
 ) -> list[Path]:
     """Close a run/sweep/compare directory: ``wall_seconds`` (computation and CSVs, up to now,
-    from the ``time.perf_counter()`` value ``start``), the figures, then ``metrics.json``, the
+    from the ``time.perf_counter()`` value ``start``) and ``provenance``
+    (:mod:`rfggd_cli.provenance`), the figures, then ``metrics.json``, the
     ``INTERRUPTED`` marker of a resumed directory dropped just before it.
 
     A failure while the figures are drawn (in the figure process or here) leaves the directory
@@ -177,6 +180,7 @@ def finish_directory(
     an RfggdError naming the directory (one line, exit 1).
     """
     metrics["wall_seconds"] = time.perf_counter() - start
+    metrics["provenance"] = provenance(start)
     try:
         drawn = figures.final(out_dir, metrics)
     except ConfigError as exc:
@@ -222,6 +226,7 @@ __all__ = [
     "LOCK",
     "METRICS",
     "NOT_A_SWEEP",
+    "REPORT",
     "ROBUSTNESS",
     "ROBUSTNESS_CHUNKS",
     "ROBUST_ITERATIONS",

@@ -103,6 +103,7 @@ LEGACY_NAMES = (
     "trajectory_field_test.csv", "trajectory_mine.csv", "iterations.csv", "compare.csv",
     "trajectory.png", "heatmap.png", "iterates.png", "tti_vs_iteration.png",
     "leader_follower.png", "compare_panels.png", "follow.gif", "compare_follow.gif",
+    "report.html", "trajectory.pdf", "heatmap.svg",
 )  # fmt: skip
 NO_ADAPTATION = ["--set", "adaptation.method=none", "--quiet"]
 SMALL_SWEEP = ["--set", "sweep.axes.a.num=3", "--set", "sweep.axes.b.num=2", "--quiet"]

@@ -4,6 +4,7 @@
 * :mod:`~rfggd_cli.cli.options`: every option, declared once;
 * :mod:`~rfggd_cli.cli.commands`: run, sweep, compare, plot, validate, scenarios;
 * :mod:`~rfggd_cli.cli.init`: init (a shipped config copied out);
+* :mod:`~rfggd_cli.cli.report`: report (HTML pages of directories);
 * :mod:`~rfggd_cli.cli.arguments`: what the options ask, parsed and checked before any work;
 * :mod:`~rfggd_cli.cli.reporting`: errors as one line and an exit code (2 for bad input).
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 from rfggd_cli.cli import commands as commands  # registers the commands on the app
 from rfggd_cli.cli import init as init  # registers rfggd init
+from rfggd_cli.cli import report as report  # registers rfggd report
 from rfggd_cli.cli.application import Invocation, app
 from rfggd_cli.cli.arguments import parse_horizons as parse_horizons
 

@@ -10,13 +10,16 @@ default, and draw their figures in their own process.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+import sys
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from typer.core import TyperCommand, TyperGroup
+
+from rfggd_cli.provenance import record_command
 
 if TYPE_CHECKING:  # the CLI imports no NumPy until a command runs
     from rfggd_cli.rundir import FigureDrawer
@@ -40,10 +43,15 @@ class FlagCommand(TyperCommand):
 
 
 class FlagGroup(TyperGroup):
-    """The application's group, its flags (``--version``, ``--help``) shown as flags."""
+    """The application's group, its flags (``--version``, ``--help``) shown as flags; it
+    records the arguments it is called with for the directories' provenance."""
 
     def get_params(self, ctx: Any) -> list[Any]:
         return flags_as_flags(super().get_params(ctx))
+
+    def main(self, args: Sequence[str] | None = None, *rest: Any, **kwargs: Any) -> Any:
+        record_command(sys.argv[1:] if args is None else list(args))
+        return super().main(args, *rest, **kwargs)
 
 
 class Application(typer.Typer):

@@ -76,6 +76,7 @@ _LEGACY_ARTIFACTS = (
     "robustness.png",
     "robust_iterations.csv",
     "scene.png",
+    "scene.gif",
     "report.html",
 )
 # the temporary files of rfggd's atomic writes (tempfile.mkstemp: 8 random characters)

@@ -77,6 +77,7 @@ FIGURE_FILES = (
     "compare_panels.png",
     "compare_follow.gif",
     "scene.png",
+    "scene.gif",
 )
 # each PNG figure also as vector graphics, where figures.format asks (rfggd_cli.config.figures)
 VECTOR_FIGURE_FILES = tuple(

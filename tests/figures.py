@@ -1059,3 +1059,46 @@ def run_shipped(base: Path) -> dict[str, dict[str, Any]]:
             "bytes": {p.name: p.read_bytes() for p in figures},
         }
     return out
+
+
+# -- scene.gif -------------------------------------------------------------------------------------
+
+
+def check_scene_gif(run_dir: Path, plane: tuple[str, str], heading: str | None) -> dict[str, Any]:
+    """scene.gif: per frame the robot at the row of the frame's time (48 instants evenly over
+    the run's finite rows, the last row at or before each), a triangle along the heading where
+    the plane has one, the trail of the last fifth of the run behind it, the whole path faint,
+    the first infeasible step crossed from its frame on, the time in the caption; in three
+    frames the GIF's own pixel at the robot has the robot's colour."""
+    d = drawn(run_dir / "scene.gif")
+    tab = table(run_dir / "trajectory.csv")
+    t, x, y = num(tab, "t"), num(tab, plane[0]), num(tab, plane[1])
+    ok = np.isfinite(t) & np.isfinite(x) & np.isfinite(y)
+    rows = np.flatnonzero(ok)
+    times = np.linspace(t[rows[0]], t[rows[-1]], min(48, rows.size))
+    bad = [k for k in np.flatnonzero(~flag(tab, "feasible")) if ok[k]]
+    trail = 0.2 * (t[rows[-1]] - t[rows[0]])
+    assert d["kind"] == "gif" and d["fps"] == 12 and len(d["frames"]) == times.size
+    for frame, when in zip(d["frames"], times, strict=True):
+        row = int(rows[[k for k in range(rows.size) if t[rows[k]] <= when + 1e-9][-1]])
+        assert frame["suptitle"] == f"t = {t[row]:.2f} s"
+        (ax,) = frame["axes"]
+        path, tail, robot, cross = [ln for ln in ax["lines"] if ln["label"] in (
+            "path", "last part of the path", "robot", "first infeasible")]  # fmt: skip
+        assert_xy(path, x[ok], y[ok])
+        since = ok & (t >= t[row] - trail) & (np.arange(t.size) <= row)
+        assert_xy(tail, x[since], y[since])
+        assert_xy(robot, [x[row]], [y[row]])
+        if heading is not None:
+            assert robot["marker"] == (3, 0, math.degrees(num(tab, heading)[row]) - 90.0)
+        shown = [k for k in bad[:1] if k <= row]
+        assert_xy(cross, x[shown], y[shown])
+    with Image.open(run_dir / "scene.gif") as image:
+        for index in sorted({0, len(times) // 2, len(times) - 1}):
+            image.seek(index)
+            frame = d["frames"][index]
+            (ax,) = frame["axes"]
+            robot = next(ln for ln in ax["lines"] if ln["label"] == "robot")
+            col, row = _pixel(frame, ax, d["dpi"], robot["x"][0], robot["y"][0])
+            assert _near(image.convert("RGB"), col, row, (31, 119, 180), 40), (index, col, row)
+    return d

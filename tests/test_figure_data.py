@@ -41,6 +41,7 @@ def test_every_shipped_config_and_figure_family_is_covered(shipped_runs: dict) -
         "heatmap.png", "iterates.png", "tti_vs_iteration.png", "trajectory.png",
         "barriers.png", "bounds.png", "best_so_far.png", "leader_follower.png",
         "compare_panels.png", "follow.gif", "compare_follow.gif", "robustness.png", "scene.png",
+        "scene.gif",
     }  # fmt: skip
     # the generic figures are drawn for the scenarios without figures of their own
     for name in ("car_system_run", "lfs_run", "acc_run", "di_run"):
@@ -228,6 +229,8 @@ def test_every_planar_shipped_config_draws_its_scene(shipped_runs: dict) -> None
         starts = np.array([s[0] for s in path["segments"]])
         np.testing.assert_allclose(starts, np.column_stack([table[x][ok], table[y][ok]])[:-1])
         assert any(c["type"] == "Quiver" for c in ax["collections"]) == (name == "lfs_run")
+        fig.check_scene_gif(run["dir"], (x, y), "psi" if name == "lfs_run" else None)
+    assert {n for n, run in shipped_runs.items() if "scene.gif" in run["drawn"]} == planar
 
 
 # -- every figure reads cleanly (issue 28: the layout defects) ---------------------------------

@@ -18,7 +18,9 @@ bound rows                    constraints of the failing steps (:mod:`rfggd_cli.
 ``robustness.csv``            ``robustness.png``: CDFs of the times to infeasibility and to
                               unsafety on Monte Carlo samples (:mod:`rfggd_cli.plots.robustness`)
 ``trajectory.csv`` of a       ``scene.png``: the path in the plane with the obstacles and the
-scenario with a scene         goal (``system.plane``; :mod:`rfggd_cli.plots.scene`)
+scenario with a scene         goal (``system.plane``; :mod:`rfggd_cli.plots.scene`), and
+                              ``scene.gif``, its animation
+                              (:mod:`rfggd_cli.plots.scene_animation`)
 ============================  =========================================================
 
 The scenario is read from ``metrics.json`` (or, for a directory without one, from its
@@ -44,6 +46,7 @@ from rfggd_cli.plots.methods import redraw_best_so_far
 from rfggd_cli.plots.read import read_config, read_metrics
 from rfggd_cli.plots.robustness import redraw_robustness
 from rfggd_cli.plots.scene import redraw_scene
+from rfggd_cli.plots.scene_animation import redraw_scene_animation
 from rfggd_cli.plots.style import figure_formats
 from rfggd_cli.plots.trajectory import redraw_generic
 from rfggd_cli.rundir import (
@@ -119,6 +122,7 @@ FIGURES = (
     FigureRule((BEST_SO_FAR,), redraw_best_so_far),
     FigureRule((ROBUSTNESS,), redraw_robustness),
     FigureRule((TRAJECTORY,), redraw_scene, reads=(TRAJECTORY_INITIAL,)),
+    FigureRule((TRAJECTORY,), redraw_scene_animation),
 )
 
 

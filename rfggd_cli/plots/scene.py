@@ -56,34 +56,57 @@ def plot_scene(
     x, y = csv_column(table, scene["x"]), csv_column(table, scene["y"])
     t = csv_column(table, "t")
     ok = np.isfinite(x) & np.isfinite(y)
-    obstacles = [(str(o.get("name", f"barrier {k}")), o)
-                 for k, o in enumerate(scene.get("obstacles") or ()) if _drawable(o)]  # fmt: skip
+    obstacles = scene_obstacles(scene)
     first = None
     if initial is not None:
         first = read_csv(initial)
         first = (csv_column(first, scene["x"]), csv_column(first, scene["y"]))
     lo, hi = _extent(x[ok], y[ok], first, obstacles, scene.get("goal"))
-    with png_figure(out, figsize=_figsize(lo, hi)) as (fig, ax):
-        for k, (name, obstacle) in enumerate(obstacles):
-            if obstacle["kind"] != "half_plane":
-                _disc(ax, name, obstacle, OBSTACLE_COLOURS[k % len(OBSTACLE_COLOURS)])
+    with png_figure(out, figsize=scene_figsize(lo, hi)) as (fig, ax):
+        draw_discs(ax, obstacles)
         if first is not None:
             ax.plot(*first, color="0.55", linestyle="--", linewidth=1.0, label="initial θ")
         _path(fig, ax, x[ok], y[ok], t[ok])
         _markers(ax, table, scene, x, y, ok)
-        goal = scene.get("goal")
-        if goal is not None:
-            ax.plot([goal[0]], [goal[1]], "*", color="C2", markersize=13, label="goal (CLF)")
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        for k, (name, obstacle) in enumerate(obstacles):
-            if obstacle["kind"] == "half_plane":
-                _half_plane(ax, name, obstacle, lo, hi, OBSTACLE_COLOURS[k % len(OBSTACLE_COLOURS)])
-        ax.set_aspect("equal", adjustable="box")
-        ax.set(xlabel=scene["x"], ylabel=scene["y"], title=title or "scene")
-        ax.grid(True, alpha=0.3, linewidth=0.6)
+        frame_plane(ax, scene, obstacles, lo, hi, title)
         fig.legend(loc="outside lower center", ncols=4, frameon=False)
     return out
+
+
+def scene_obstacles(scene: Mapping[str, Any]) -> list[tuple[str, Mapping[str, Any]]]:
+    """The scene's drawable obstacles as (name, obstacle)."""
+    return [(str(o.get("name", f"barrier {k}")), o)
+            for k, o in enumerate(scene.get("obstacles") or ()) if _drawable(o)]  # fmt: skip
+
+
+def scene_limits(
+    x: np.ndarray, y: np.ndarray, scene: Mapping[str, Any]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The corners (lo, hi) of a scene's limits around the finite path (x, y)."""
+    return _extent(x, y, None, scene_obstacles(scene), scene.get("goal"))
+
+
+def draw_discs(ax: Axes, obstacles: Sequence[tuple[str, Mapping[str, Any]]]) -> None:
+    """The disc obstacles and the regions to stay in, each in its colour."""
+    for k, (name, obstacle) in enumerate(obstacles):
+        if obstacle["kind"] != "half_plane":
+            _disc(ax, name, obstacle, OBSTACLE_COLOURS[k % len(OBSTACLE_COLOURS)])
+
+
+def frame_plane(ax: Axes, scene: Mapping[str, Any], obstacles: Sequence[tuple[str, Any]],
+                lo: np.ndarray, hi: np.ndarray, title: str | None) -> None:  # fmt: skip
+    """The goal, the limits, the half-planes (shaded within them), equal axes, labels, grid."""
+    goal = scene.get("goal")
+    if goal is not None:
+        ax.plot([goal[0]], [goal[1]], "*", color="C2", markersize=13, label="goal (CLF)")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    for k, (name, obstacle) in enumerate(obstacles):
+        if obstacle["kind"] == "half_plane":
+            _half_plane(ax, name, obstacle, lo, hi, OBSTACLE_COLOURS[k % len(OBSTACLE_COLOURS)])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set(xlabel=scene["x"], ylabel=scene["y"], title=title or "scene")
+    ax.grid(True, alpha=0.3, linewidth=0.6)
 
 
 def _extent(x: np.ndarray, y: np.ndarray, first: tuple | None, obstacles: list,
@@ -127,7 +150,7 @@ def _drawable(obstacle: Mapping[str, Any]) -> bool:
         return bool(np.isfinite(corners).all() and r > 0)
 
 
-def _figsize(lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
+def scene_figsize(lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
     """A width of SCENE_FIGSIZE[0] and a height that fits the plane's aspect (within bounds),
     so that the equal axes fill the figure."""
     aspect = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-12))
@@ -197,4 +220,5 @@ def _clip(polygon: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
     return np.array(out)
 
 
-__all__ = ["plot_scene", "redraw_scene"]
+__all__ = ["draw_discs", "frame_plane", "plot_scene", "redraw_scene", "scene_figsize",
+           "scene_limits", "scene_obstacles"]  # fmt: skip

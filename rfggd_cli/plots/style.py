@@ -330,6 +330,49 @@ def save_gif(
         _record(out, {"kind": "gif", "dpi": GIF_DPI, "fps": fps, "frames": writer.drawn_frames})
 
 
+def save_blitted_gif(
+    fig: Figure,
+    update: Callable[[int], object],
+    frames: int,
+    out: Path,
+    fps: int,
+    animated: Sequence[Any],
+) -> None:
+    """Like :func:`save_gif` for a figure whose frames differ only in the ``animated`` artists:
+    everything else is rendered once at GIF_DPI, and each frame restores that background and
+    draws the animated artists on it (a scene's robot and trail: ~10x faster than a full
+    redraw per frame). The file is a GIF of the frames at ``fps`` as PillowWriter writes one;
+    what each frame drew is recorded for :func:`drawn`."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    check_replaceable(out)
+    fig.set_dpi(GIF_DPI)
+    canvas = FigureCanvasAgg(fig)
+    for artist in animated:
+        artist.set_animated(True)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    width, height = (int(v) for v in canvas.get_width_height())
+    images, described = [], []
+    for frame in range(frames):
+        update(frame)
+        canvas.restore_region(background)
+        for artist in animated:
+            fig.draw_artist(artist)
+        images.append(Image.frombuffer("RGBA", (width, height), bytes(canvas.buffer_rgba()),
+                                       "raw", "RGBA", 0, 1))  # fmt: skip
+        if recording():
+            described.append(describe_figure(fig))
+    buffer = io.BytesIO()
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(1000 / fps), loop=0)  # fmt: skip
+    write_bytes_atomic(out, buffer.getvalue())
+    if recording():
+        _record(out, {"kind": "gif", "dpi": GIF_DPI, "fps": fps, "frames": described})
+
+
 __all__ = [
     "DPI",
     "FIGSIZE",
@@ -350,6 +393,7 @@ __all__ = [
     "plain_power_label",
     "png_figure",
     "run_title",
+    "save_blitted_gif",
     "save_gif",
     "save_png",
     "save_vector",

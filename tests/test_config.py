@@ -525,7 +525,17 @@ def test_dump_yaml_field_order_and_reload(tmp_path: Path) -> None:
     config = load_config(write(tmp_path, CAR_YAML))
     text = dump_config_yaml(config)
     keys = [line.split(":")[0] for line in text.splitlines() if line and line[0] != " "]
-    assert keys == ["scenario", "dt", "steps", "seed", "car", "controller", "adaptation", "sweep"]
+    assert keys == [
+        "scenario",
+        "dt",
+        "steps",
+        "seed",
+        "car",
+        "controller",
+        "adaptation",
+        "sweep",
+        "figures",
+    ]
     assert load_config(write(tmp_path, text, "resolved.yaml")) == config
 
 

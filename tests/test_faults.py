@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -32,7 +33,13 @@ from tests.paths import ROOT, checkout_env, interruptible
 RFGGD = str(Path(sys.executable).with_name("rfggd"))
 CHECKOUT = checkout_env()  # the environment of every subprocess: this checkout's rfggd_cli
 # what a resumed sweep may do differently from an uninterrupted one
-RUN_DEPENDENT = ("wall_seconds", "compute_seconds", "computed_chunks", "resumed_chunks")
+RUN_DEPENDENT = (
+    "wall_seconds",
+    "compute_seconds",
+    "computed_chunks",
+    "resumed_chunks",
+    "provenance",
+)  # (its start time and command line)
 
 # six chunks of about 2 s each (online H = 5, 1000 steps): after the first chunk is on disk a
 # signal has seconds to arrive before the sweep could finish, even on a loaded machine (at
@@ -201,6 +208,8 @@ def test_same_config_gives_identical_artifacts(tmp_path):
             assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
     a, b = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in "ab")
     a.pop("wall_seconds"), b.pop("wall_seconds")
+    started = a.pop("provenance").pop("started"), b.pop("provenance").pop("started")
+    assert all(re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00", s) for s in started)
     assert a == b
     assert os.path.getsize(tmp_path / "a" / "trajectory.csv") > 1000
     assert a["constant_time_to_infeasibility"] == 60 and a["time_to_infeasibility"] == 60

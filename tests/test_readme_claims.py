@@ -214,6 +214,10 @@ def check_repeated(shipped_runs: dict, name: str, tmp_path: Path) -> None:
     m1, m2 = (json.loads((d / "metrics.json").read_text()) for d in (first, again))
     assert m1.pop("wall_seconds") > 0 and m2.pop("wall_seconds") > 0
     assert m1.pop("compute_seconds", 1.0) > 0 and m2.pop("compute_seconds", 1.0) > 0  # sweeps
+    p1, p2 = m1.pop("provenance"), m2.pop("provenance")  # when and how each was started
+    assert {k: v for k, v in p1.items() if k not in ("started", "command")} == {
+        k: v for k, v in p2.items() if k not in ("started", "command")
+    }
     assert m1 == m2
     assert math.isfinite(m2["time_to_infeasibility"])
 

@@ -702,7 +702,7 @@ def test_unreadable_monte_carlo_chunks_are_recomputed_and_the_resume_is_byte_ide
         if path.is_file() and path.name not in ("metrics.json", ".rfggd-artifacts"):
             assert (run_dir / path.relative_to(ref)).read_bytes() == path.read_bytes(), path
     ours = json.loads((ref / "metrics.json").read_text())
-    for key in ("wall_seconds", "robustness_chunks"):
+    for key in ("wall_seconds", "robustness_chunks", "provenance"):
         ours.pop(key), m.pop(key)
     assert m == ours
 

@@ -688,7 +688,7 @@ def check_failure_line(ax: Mapping[str, Any], t_fail: float | None, colour: str)
         return
     (line,) = lines
     assert_xy(line, [t_fail, t_fail], [0, 1])
-    assert (line["linestyle"], line["color"], line["coords"]) == (":", rgba(colour), "blended")
+    assert (line["linestyle"], line["color"], line["coords"]) == ("-.", rgba(colour), "blended")
 
 
 def _unit_panels(names: Sequence[str], units: Mapping[str, str]) -> list[tuple[list, str]]:

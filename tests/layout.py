@@ -127,5 +127,6 @@ def layout_problems(drawing: Mapping[str, Any]) -> list[str]:
         lines = [line for line in ax["lines"] if line["coords"] == "data"]
         for line in lines:
             out += _outside(ax, line)
-        out += _covered(ax, lines) + _crossed(ax, lines) + _alike(ax, lines)
+        # every labelled series, also a reference line in axes fractions (a failure's time)
+        out += _covered(ax, lines) + _crossed(ax, lines) + _alike(ax, ax["lines"])
     return out

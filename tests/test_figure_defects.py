@@ -111,6 +111,11 @@ def _alike(ax, distinct=False):
     ax.plot([0, 1], [1, 0], color="C0", linestyle="--" if distinct else "-", label="h4")
 
 
+def _failure_like_a_row(ax, distinct=False):
+    ax.plot([0, 1], [0, 1], color="C0", linestyle=":", label="initial θ: goal")
+    ax.axvline(0.5, color="C0", linestyle="-." if distinct else ":", label="first infeasible")
+
+
 @pytest.mark.parametrize(
     ("draw", "fixed", "expected"),
     [
@@ -123,6 +128,8 @@ def _alike(ax, distinct=False):
         (_label_on_line, lambda ax: _label_on_line(ax, clear=True),
          "'rear' runs through the label 'infeasible at step 142'"),
         (_alike, lambda ax: _alike(ax, distinct=True), "'h4' is drawn like 'h1'"),
+        (_failure_like_a_row, lambda ax: _failure_like_a_row(ax, distinct=True),
+         "'first infeasible' is drawn like 'initial θ: goal'"),
     ],
 )  # fmt: skip
 def test_the_layout_checks_catch_each_defect_and_pass_its_fix(tmp_path, draw, fixed, expected):

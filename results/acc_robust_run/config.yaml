@@ -44,6 +44,10 @@ system:
   cost: u**2
   reward: -(v - vd)**2/vd**2
   signals: []
+  units:
+    v: m/s
+    z: m
+    u: 0.3 M₀g
 controller:
   params:
     alpha: 5.0
@@ -105,3 +109,6 @@ uncertainty:
   seed: 0
   chunk_size: 250
   auto_workers: true
+figures:
+  format:
+  - png

@@ -39,6 +39,11 @@ system:
     slack_weight: 1.0
   cost: (u/M)**2
   reward: -(v - vd)**2/vd**2
+  signals: []
+  units:
+    v: m/s
+    z: m
+    u: N
 controller:
   params:
     alpha: 5.0
@@ -56,10 +61,11 @@ adaptation:
   mode: offline
   variant: verified
   iterations: 20
-  horizon: 0
+  horizon: 150
   starts: 16
   refine: 3
-  max_updates_per_step: 1
+  max_updates_per_step: 10
+  replan_every: 50
   trust_radius: 5.0
   trust_radius_min: 0.001
   trust_radius_max: 100.0
@@ -81,3 +87,6 @@ sweep:
       scale: log
   chunk_size: 2500
   max_cells: 1000000
+figures:
+  format:
+  - png

@@ -19,10 +19,11 @@ adaptation:
   mode: offline
   variant: verified
   iterations: 20
-  horizon: 0
+  horizon: 50
   starts: 0
   refine: 3
-  max_updates_per_step: 1
+  max_updates_per_step: 10
+  replan_every: 10
   trust_radius: 5.0
   trust_radius_min: 0.001
   trust_radius_max: 100.0
@@ -44,3 +45,6 @@ sweep:
       scale: linear
   chunk_size: 2500
   max_cells: 1000000
+figures:
+  format:
+  - png

@@ -27,6 +27,8 @@ system:
     class_k: linear
   clfs: []
   cost: -u
+  signals: []
+  units: {}
 controller:
   params:
     a: 3.0
@@ -41,10 +43,11 @@ adaptation:
   mode: offline
   variant: verified
   iterations: 20
-  horizon: 0
+  horizon: 50
   starts: 0
   refine: 3
-  max_updates_per_step: 1
+  max_updates_per_step: 10
+  replan_every: 10
   trust_radius: 5.0
   trust_radius_min: 0.001
   trust_radius_max: 100.0
@@ -66,3 +69,6 @@ sweep:
       scale: linear
   chunk_size: 2500
   max_cells: 1000000
+figures:
+  format:
+  - png

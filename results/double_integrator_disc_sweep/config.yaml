@@ -62,6 +62,16 @@ system:
   cost: ax**2 + ay**2
   reward: -sqrt((px - gx)**2 + (py - gy)**2)
   signals: []
+  plane:
+    x: px
+    y: py
+  units:
+    px: m
+    py: m
+    vx: m/s
+    vy: m/s
+    ax: m/s²
+    ay: m/s²
 controller:
   params:
     p1: 10.0
@@ -108,3 +118,6 @@ sweep:
       scale: log
   chunk_size: 2500
   max_cells: 1000000
+figures:
+  format:
+  - png

@@ -51,6 +51,17 @@ system:
     slack_weight: 10.0
   cost: ax**2 + ay**2
   reward: -sqrt((px - gx)**2 + (py - gy)**2)
+  signals: []
+  plane:
+    x: px
+    y: py
+  units:
+    px: m
+    py: m
+    vx: m/s
+    vy: m/s
+    ax: m/s²
+    ay: m/s²
 controller:
   params:
     p1: 1.0
@@ -72,10 +83,11 @@ adaptation:
   mode: offline
   variant: verified
   iterations: 20
-  horizon: 0
+  horizon: 100
   starts: 0
   refine: 3
-  max_updates_per_step: 1
+  max_updates_per_step: 10
+  replan_every: 50
   trust_radius: 5.0
   trust_radius_min: 0.001
   trust_radius_max: 100.0
@@ -97,3 +109,6 @@ sweep:
       scale: log
   chunk_size: 2500
   max_cells: 1000000
+figures:
+  format:
+  - png

@@ -44,6 +44,7 @@ adaptation:
   starts: 64
   refine: 3
   max_updates_per_step: 10
+  replan_every: 1
   trust_radius: 0.05
   trust_radius_min: 0.001
   trust_radius_max: 1.0
@@ -67,3 +68,6 @@ sweep:
       - 0.3
   chunk_size: 1
   max_cells: 1000000
+figures:
+  format:
+  - png

@@ -69,6 +69,14 @@ system:
     x: x
     y: y
     heading: psi
+  units:
+    x: m
+    y: m
+    psi: rad
+    leader_x: m
+    leader_y: m
+    v: m/s
+    omega: rad/s
 controller:
   params:
     alpha1: 0.15
@@ -113,3 +121,6 @@ sweep:
       - 1.0
   chunk_size: 2500
   max_cells: 1000000
+figures:
+  format:
+  - png

@@ -8,7 +8,7 @@ r"""The generic figures of any scenario's run: its trajectory and its certificat
 * ``barriers.png`` (:func:`plot_barriers`): the barrier and Lyapunov values (top) and every QP
   row's margin e_j = h_G,j − G_j z* (bottom) against time.
 
-In both, the first infeasible step (if any) is a vertical dotted line. Drawn for scenarios
+In both, the first infeasible step (if any) is a vertical dash-dotted line. Drawn for scenarios
 without figures of their own (and for trajectories of compare directories), from
 ``trajectory.csv`` and the names recorded in ``metrics.json`` (``states``, ``inputs``,
 ``certificates``); without them the columns are inferred (series before the first
@@ -61,7 +61,8 @@ def _failing_time(table: Mapping[str, Sequence[str]]) -> float | None:
 
 def _mark_failure(ax: Axes, t_fail: float | None, colour: str) -> None:
     if t_fail is not None:
-        ax.axvline(t_fail, color=colour, linestyle=":", linewidth=1.2, label="first infeasible")
+        # dash-dot: a style no row of barriers.png has (row_style: -, --, :, then markers)
+        ax.axvline(t_fail, color=colour, linestyle="-.", linewidth=1.2, label="first infeasible")
 
 
 def _draw_bounds(ax: Axes, table: Mapping[str, Sequence[str]], name: str, colour: str) -> None:

@@ -22,6 +22,8 @@ MAX_ROWS = 20  # rows of each CSV table shown on the page (the file has them all
 MAX_LIST = 12  # a metric that is a list longer than this is left to metrics.json
 MAX_FIGURE_BYTES = 40 * 2**20  # a figure file larger than this is linked, not embedded
 MIME = {".png": "image/png", ".gif": "image/gif"}
+SHOWN_FIRST = ("scene.png", "scene.gif", "heatmap.png", "iterates.png", "leader_follower.png",
+               "compare_panels.png", "best_so_far.png", "robustness.png")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -135,9 +137,11 @@ def _provenance(metrics: Mapping[str, Any], config: Mapping[str, Any]) -> list[t
 
 
 def _figures(directory: Path) -> list[Figure]:
-    """The PNG and GIF figures of the directory: rfggd's in their usual order, then the
-    scenario's own (any other PNG or GIF), each with its PDF and SVG files where present."""
-    known = [directory / name for name in FIGURE_FILES]
+    """The PNG and GIF figures of the directory: rfggd's (the overview ones of SHOWN_FIRST
+    first), then the scenario's own (any other PNG or GIF), each with its PDF and SVG files
+    where present."""
+    first = [name for name in SHOWN_FIRST if name in FIGURE_FILES]
+    known = [directory / name for name in (*first, *(n for n in FIGURE_FILES if n not in first))]
     others = sorted(p for p in directory.iterdir() if p.suffix in MIME and p not in known)
     out = []
     for path in [*known, *others]:

@@ -41,8 +41,10 @@ from rfggd_cli.rundir import (
     ITERATIONS,
     LOCK,
     METRICS,
+    REPORT,
     RUN_MARKERS,
     WRITTEN_FILES,
+    is_own_report,
 )
 
 _HORIZON_TRAJECTORY = re.compile(r"^trajectory_H\d+\.csv$")  # rundir.trajectory_at_horizon
@@ -77,7 +79,7 @@ _LEGACY_ARTIFACTS = (
     "robust_iterations.csv",
     "scene.png",
     "scene.gif",
-    "report.html",
+    "report.html",  # only a page rfggd wrote, with its generator tag (rundir.is_own_report)
 )
 # the temporary files of rfggd's atomic writes (tempfile.mkstemp: 8 random characters)
 _TEMP_FILE = re.compile(rf"^{re.escape(TMP_PREFIX)}(probe-)?[a-z0-9_]{{8}}(-.+)?$")
@@ -122,6 +124,8 @@ def rfggd_entries(path: Path) -> set[str]:
             or any(entry.match(pattern) for pattern in _LEGACY_ARTIFACTS)
             or entry.name.startswith(TMP_PREFIX)  # rfggd 0.1's temporary files
         }
+        if REPORT in names and not is_own_report(path / REPORT):
+            names.discard(REPORT)  # a page of the user's of that name: kept (and refused)
     else:
         names = set()
     names |= {entry.name for entry in path.iterdir() if _TEMP_FILE.match(entry.name)}

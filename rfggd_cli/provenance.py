@@ -21,10 +21,11 @@ from typing import Any
 _COMMAND: list[str] | None = None  # the arguments of the running rfggd command (record_command)
 
 
-def record_command(args: Sequence[str]) -> None:
-    """Remember the arguments the ``rfggd`` command was called with (after ``rfggd``)."""
+def record_command(args: Sequence[str] | None) -> None:
+    """Remember the arguments the ``rfggd`` command was called with (after ``rfggd``); None
+    when it has ended."""
     global _COMMAND
-    _COMMAND = [str(arg) for arg in args]
+    _COMMAND = None if args is None else [str(arg) for arg in args]
 
 
 def command_line() -> str | None:

@@ -87,6 +87,7 @@ VECTOR_FIGURE_FILES = tuple(
     for kind in ("pdf", "svg")
 )
 REPORT = "report.html"  # the directory's page, `rfggd report` (rfggd_cli.report)
+REPORT_GENERATOR = '<meta name="generator" content="rfggd report">'  # in every page it writes
 WRITTEN_FILES = (
     CONFIG, METRICS, INTERRUPTED, TRAJECTORY, TRAJECTORY_INITIAL, ITERATIONS, HEATMAP,
     ROBUST_ITERATIONS, ROBUSTNESS, HORIZONS, COMPARE, BEST_SO_FAR, COMPARE_TABLE, *FIGURE_FILES,
@@ -110,6 +111,17 @@ def held_work(path: Path) -> str | None:
     if (path / TRAJECTORY).exists() or (path / METRICS).exists():
         return "a run"
     return None
+
+
+def is_own_report(path: Path) -> bool:
+    """Whether ``path`` is a page ``rfggd report`` wrote: a file whose head has its generator
+    tag (a file of the user's of that name is not)."""
+    try:
+        with Path(path).open("rb") as handle:
+            head = handle.read(4096).decode("utf-8", errors="replace")
+    except OSError:
+        return False
+    return Path(path).is_file() and REPORT_GENERATOR in head
 
 
 def mark_interrupted(path: str | Path, reason: str = "interrupted") -> None:
@@ -228,6 +240,7 @@ __all__ = [
     "METRICS",
     "NOT_A_SWEEP",
     "REPORT",
+    "REPORT_GENERATOR",
     "ROBUSTNESS",
     "ROBUSTNESS_CHUNKS",
     "ROBUST_ITERATIONS",
@@ -243,6 +256,7 @@ __all__ = [
     "held_work",
     "interruption",
     "is_complete",
+    "is_own_report",
     "mark_interrupted",
     "metrics_header",
     "trajectory_at_horizon",

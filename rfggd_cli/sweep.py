@@ -122,6 +122,11 @@ def run_sweep(
         raise ConfigError(
             f"sweep.metrics: reward_sum needs a reward, and scenario {config.scenario} has none"
         )
+    if not scenario.controller.barriers and "time_to_unsafety" in (config.sweep.metrics or ()):
+        raise ConfigError(
+            "sweep.metrics: time_to_unsafety needs a barrier (h < 0 is unsafe), and the "
+            f"scenario {config.scenario} has none"
+        )
     columns = heatmap_columns(config, scenario)
     out = None if out_dir is None else Path(out_dir)
     store = ChunkStore(

@@ -5,7 +5,8 @@ said, and a screenshot.
 :func:`open_page` starts ``chromium --headless`` on a free port with a fresh profile, navigates
 to the file, waits for the load event, reads every ``<img>`` (complete, natural size), collects
 console messages, uncaught exceptions and log entries of level error (a resource that failed to
-load), optionally saves a PNG screenshot of the whole page, and closes the browser.
+load), optionally saves a PNG screenshot of the viewport (``width`` × 900), and closes the
+browser.
 """
 
 from __future__ import annotations

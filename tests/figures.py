@@ -261,9 +261,12 @@ def check_heatmap(run_dir: Path, labels: Sequence[str]) -> dict[str, Any]:
         assert axes[0]["title"].startswith(PANELS[shown[0]][0]) and not d["suptitle"]
     else:
         assert d["suptitle"].startswith("sweep")
-    if "time_to_infeasibility" not in shown:  # left out as the same in every cell: said so
-        (flat,) = set(tab["time_to_infeasibility"])
-        assert f"(T = {flat} steps in every cell)" in (d["suptitle"] or axes[0]["title"])
+    heading = d["suptitle"] or axes[0]["title"]
+    times = set(tab["time_to_infeasibility"])
+    if "time_to_infeasibility" not in shown and len(times) == 1:  # left out as flat: said so
+        assert f"(T = {next(iter(times))} steps in every cell)" in heading
+    else:
+        assert "steps in every cell" not in heading
     for k, (ax, metric) in enumerate(zip(axes, shown, strict=True)):
         title, bar_label, cmap = PANELS[metric]
         if len(shown) > 1:

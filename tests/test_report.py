@@ -128,3 +128,74 @@ def test_bad_input_is_one_line_and_nothing_is_lost(dirs, tmp_path, args, line) -
     assert res.exit_code == 2, res.output
     assert res.output.splitlines() == [line.format(**names)]
     assert mine.read_text() == "my notes"
+
+
+def test_an_index_of_a_directory_without_figures_and_an_unreadable_table(dirs, tmp_path) -> None:
+    """A directory that holds no figure yet (a run interrupted before drawing) still has its
+    row in the index; a CSV file that is not a table is named on its page, not a failure."""
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    for name in ("config.yaml", "metrics.json", "trajectory.csv"):
+        (bare / name).write_bytes((dirs["run"] / name).read_bytes())
+    (bare / "INTERRUPTED").write_text("interrupted\n")
+    (bare / "notes.csv").write_bytes(b"a,b\n1\n")
+    index = tmp_path / "index.html"
+    res = runner.invoke(app, ["report", str(bare), str(dirs["run"]), "--out", str(index), "-q"])
+    assert res.exit_code == 0, res.output
+    page = (bare / "report.html").read_text(encoding="utf-8")
+    assert "incomplete: interrupted" in page and not _images(page)
+    assert f"not shown: {bare / 'notes.csv'}" in page
+    assert len(_images(index.read_text(encoding="utf-8"))) == 1  # the run's first figure
+
+
+def test_links_to_the_directorys_files_are_quoted_and_relative_to_the_page(tmp_path) -> None:
+    run = tmp_path / "run"
+    res = runner.invoke(app, [*RUN, "--set", "adaptation.method=none", "--format", "pdf",
+                              "--out", str(run)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    odd = "javascript:alert(1) #x.png"
+    (run / odd).write_bytes((run / "trajectory.png").read_bytes())
+    (run / odd.replace(".png", ".pdf")).write_bytes(b"%PDF-")
+    out = tmp_path / "pages" / "run.html"
+    out.parent.mkdir()
+    assert runner.invoke(app, ["report", str(run), "--out", str(out), "-q"]).exit_code == 0
+    page = out.read_text(encoding="utf-8")
+    assert '<a href="../run/trajectory.pdf">trajectory.pdf</a>' in page
+    assert '<a href="../run/javascript%3Aalert%281%29%20%23x.pdf">' in page
+    assert 'href="javascript' not in page
+
+
+def test_an_index_never_replaces_a_page(dirs) -> None:
+    page = dirs["run"] / "report.html"
+    res = runner.invoke(app, ["report", str(dirs["run"]), str(dirs["sweep"]), "--out", str(page)])
+    assert res.exit_code == 2
+    assert res.output.splitlines() == [
+        f"error: --out: {page} is the page of {dirs['run']}; give the index another name"
+    ]
+
+
+def test_a_users_report_html_in_a_run_of_before_the_manifest_is_kept(dirs, tmp_path) -> None:
+    """A directory of an rfggd run without a manifest: its report.html is rfggd's only when it
+    carries rfggd's generator tag; a page of the user's is refused, never removed."""
+    old = tmp_path / "old"
+    old.mkdir()
+    for path in dirs["run"].iterdir():
+        if path.is_file() and path.name not in (".rfggd-artifacts", "report.html"):
+            (old / path.name).write_bytes(path.read_bytes())
+    (old / "report.html").write_text("<html>my own notes</html>")
+    args = [*RUN, "--set", "adaptation.method=none", "--out", str(old), "--overwrite"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and "report.html: not written by rfggd" in res.output
+    assert (old / "report.html").read_text() == "<html>my own notes</html>"
+    (old / "report.html").unlink()
+    assert runner.invoke(app, ["report", str(old), "-q"]).exit_code == 0  # now rfggd's page
+    assert not (old / ".rfggd-artifacts").exists()  # still a run of before the manifest
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert not (old / "report.html").exists()  # rfggd's page, removed with the old run
+
+
+def test_the_command_line_is_only_that_of_a_running_command(dirs) -> None:
+    from rfggd_cli.provenance import command_line
+
+    assert command_line() is None  # the CliRunner invocations above have ended

@@ -96,6 +96,11 @@ def test_the_default_panels_are_the_informative_metrics(tmp_path: Path) -> None:
          "'time_to_unsafety', got string 'time_to_safety'"),
         (["sweep.metrics=[reward_sum, reward_sum]"],
          "error: sweep.metrics: lists reward_sum more than once"),
+        (["scenario=system", "system={states: [x], inputs: [u], x0: [1.0], f: ['0'], "
+          "g: [['1']], clfs: [{name: home, V: 'x**2', rate: k}]}", "controller.params={k: 1}",
+          "sweep.axes={k: {values: [1, 2]}}", "sweep.metrics=[time_to_unsafety]", "car=null"],
+         "error: sweep.metrics: time_to_unsafety needs a barrier (h < 0 is unsafe), and the "
+         "scenario system has none"),
     ],
 )  # fmt: skip
 def test_bad_metrics_exit_2_with_one_line(tmp_path: Path, sets: list[str], line: str) -> None:
@@ -104,3 +109,18 @@ def test_bad_metrics_exit_2_with_one_line(tmp_path: Path, sets: list[str], line:
     assert res.exit_code == 2, res.output
     assert res.output.splitlines() == [line]
     assert not (tmp_path / "s" / "heatmap.csv").exists()
+
+
+def test_a_reward_panel_spans_the_rewards_even_from_zero(tmp_path: Path) -> None:
+    """The colour scale of a reward is its range: from 0 to 0.5 here (a floor of 1 is for
+    counts of steps)."""
+    from rfggd_cli.plots.heatmap import plot_heatmap
+
+    path = tmp_path / "heatmap.csv"
+    path.write_text("a,b,time_to_infeasibility,feasible,reward_sum,status\n"
+                    "1,1,30,true,0.0,ok\n1,2,30,true,0.25,ok\n2,1,30,true,0.5,ok\n"
+                    "2,2,30,true,0.1,ok\n")  # fmt: skip
+    out = plot_heatmap(path, tmp_path / "h.png", max_steps=30, metrics=["reward_sum"])
+    (ax,) = fig.plot_axes(drawn(out))
+    (mesh,) = fig.of_type(ax, "QuadMesh")
+    assert mesh["clim"] == (0.0, 0.5) and mesh["cmap"] == "magma"

@@ -51,7 +51,10 @@ class FlagGroup(TyperGroup):
 
     def main(self, args: Sequence[str] | None = None, *rest: Any, **kwargs: Any) -> Any:
         record_command(sys.argv[1:] if args is None else list(args))
-        return super().main(args, *rest, **kwargs)
+        try:
+            return super().main(args, *rest, **kwargs)
+        finally:
+            record_command(None)  # a job called from Python later has no command line
 
 
 class Application(typer.Typer):

@@ -54,8 +54,9 @@ FormatOpt = Annotated[
     typer.Option(
         "--format",
         metavar="FORMATS",
-        help="Figure formats, e.g. png,pdf,svg: every figure is also written as PDF and SVG "
-        "next to its PNG (the PNG always; animations stay GIF). Sets figures.format.",
+        help="Figure formats from png, pdf, svg, e.g. png,pdf: every figure is also written "
+        "in each vector format listed, next to its PNG (the PNG always; animations stay GIF). "
+        "Sets figures.format.",
         show_default=False,
     ),
 ]

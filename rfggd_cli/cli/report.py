@@ -22,7 +22,7 @@ from rfggd_cli.errors import ConfigError
 ReportDirsArg = Annotated[
     list[Path],
     typer.Argument(
-        metavar="DIR...",
+        metavar="DIR",
         help="Run, sweep or compare directories (one page each).",
         show_default=False,
     ),
@@ -56,13 +56,21 @@ def report(
     with reported(debug):
         from rfggd_cli.outdir import claim_directory
         from rfggd_cli.report import collect, write_index, write_page
+        from rfggd_cli.rundir import REPORT
 
         if out is not None and out.suffix.lower() not in (".html", ".htm"):
             raise ConfigError(f"--out: expected a file name ending in .html, got {str(out)!r}")
-        for directory in directories:  # every directory checked before any page is written
+        for directory in directories:  # each exists before any page is written
             if not directory.is_dir():
                 what = "no such directory" if not directory.exists() else "is not a directory"
                 raise ConfigError(f"{directory}: {what}")
+        index = out if out is not None else Path("report.html")
+        pages = {(d / REPORT).resolve(): d for d in directories}
+        if len(directories) > 1 and index.resolve() in pages:
+            raise ConfigError(
+                f"--out: {index} is the page of {pages[index.resolve()]}; give the index "
+                "another name"
+            )
         written = []
         for directory in directories:
             claim = claim_directory(directory)
@@ -73,8 +81,7 @@ def report(
             finally:
                 claim.release()
         if len(directories) > 1:
-            index = write_index(written, out if out is not None else Path("report.html"))
-            written.append((None, index))
+            written.append((None, write_index(written, index)))
         if not quiet:
             for _, path in written:
                 typer.echo(f"wrote {path}")

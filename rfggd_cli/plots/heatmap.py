@@ -139,12 +139,13 @@ def draw_heatmap_mesh(
     vmax: float | None = None,
     vmin: float = 0.0,
     cmap: Any = CMAP,
+    steps: bool = True,
 ) -> QuadMesh:
     """Draw ``values_2d[i, j]`` (shape (n0, n1)) as a cell at (axis 0 = x_i, axis 1 = y_j).
 
     Colour = the value (the time to infeasibility) from ``vmin`` to ``vmax`` (default: 0 to
-    the largest value, at least 1); NaN cells are grey. Returns the mesh (its array is
-    ``values_2d.T``, rows along the y axis).
+    the largest value; a count of ``steps``: at least 1); NaN cells are grey. Returns the mesh
+    (its array is ``values_2d.T``, rows along the y axis).
     """
     (xs, x_ticks, x_log), (ys, y_ticks, y_log) = map(_axis_coordinates, axis_values[:2])
     finite = values_2d[np.isfinite(values_2d)]
@@ -155,7 +156,7 @@ def draw_heatmap_mesh(
         np.ma.masked_invalid(values_2d.T),
         cmap=cmap,
         vmin=vmin,
-        vmax=max(top, vmin + 1.0) if vmin == 0.0 else top,
+        vmax=max(top, 1.0) if steps else top,
         shading="flat",
     )
     # clipped to the axes, so it cannot widen the layout; measuring every cell (log axes
@@ -259,7 +260,8 @@ def _draw_panel(fig: Any, ax: Axes, heatmap_csv: Path, metric: str, max_steps: i
         finite = plane[np.isfinite(plane)]
         low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
         mesh = draw_heatmap_mesh(ax, names, axis_values, plane, vmin=low,
-                                 vmax=high if high > low else low + 1.0, cmap=cmap)  # fmt: skip
+                                 vmax=high if high > low else low + 1.0, cmap=cmap,
+                                 steps=False)  # fmt: skip
     else:
         top = None if max_steps is None else max_steps + (metric == "time_to_unsafety")
         mesh = draw_heatmap_mesh(ax, names, axis_values, plane, vmax=top, cmap=cmap)
@@ -311,7 +313,9 @@ def _flat_note(run_dir: Path, shown: Sequence[str]) -> str:
         return ""
     values = csv_column(read_csv(run_dir / HEATMAP), TTI)
     finite = values[np.isfinite(values)]
-    return f" (T = {fmt(finite[0])} steps in every cell)" if finite.size else ""
+    if not finite.size or finite.min() != finite.max():
+        return ""  # left out because sweep.metrics did not list it: nothing to say
+    return f" (T = {fmt(finite[0])} steps in every cell)"
 
 
 def redraw_sweep(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:

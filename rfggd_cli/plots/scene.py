@@ -36,15 +36,29 @@ OBSTACLE_COLOURS = ("0.45", "C5", "C8", "C9", "C4", "C6")  # one per obstacle, i
 
 def redraw_scene(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """``scene.png`` of a run directory whose metrics carry a scene (else nothing)."""
-    info = metrics.get("info") if isinstance(metrics.get("info"), Mapping) else {}
-    scene = info.get("scene") if isinstance(info, Mapping) else None
-    trajectory = Path(run_dir) / TRAJECTORY
-    if not isinstance(scene, Mapping) or not trajectory.is_file():
+    scene = scene_of_run(run_dir, metrics)
+    if scene is None:
         return []
+    trajectory = Path(run_dir) / TRAJECTORY
     initial = Path(run_dir) / TRAJECTORY_INITIAL
     return [plot_scene(trajectory, Path(run_dir) / SCENE, scene,
                        initial=initial if initial.is_file() else None,
                        title=run_title(metrics) or None)]  # fmt: skip
+
+
+def scene_of_run(run_dir: Path, metrics: Mapping[str, Any]) -> Mapping[str, Any] | None:
+    """The scene of a run (``info.scene`` of its metrics) when its trajectory has a finite
+    position to draw, else None (no scene figures)."""
+    info = metrics.get("info") if isinstance(metrics.get("info"), Mapping) else {}
+    scene = info.get("scene") if isinstance(info, Mapping) else None
+    trajectory = Path(run_dir) / TRAJECTORY
+    if not isinstance(scene, Mapping) or not trajectory.is_file():
+        return None
+    table = read_csv(trajectory)
+    if scene.get("x") not in table or scene.get("y") not in table:
+        return None
+    finite = np.isfinite(csv_column(table, scene["x"])) & np.isfinite(csv_column(table, scene["y"]))
+    return scene if finite.any() else None
 
 
 def plot_scene(
@@ -220,5 +234,13 @@ def _clip(polygon: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
     return np.array(out)
 
 
-__all__ = ["draw_discs", "frame_plane", "plot_scene", "redraw_scene", "scene_figsize",
-           "scene_limits", "scene_obstacles"]  # fmt: skip
+__all__ = [
+    "draw_discs",
+    "frame_plane",
+    "plot_scene",
+    "redraw_scene",
+    "scene_figsize",
+    "scene_limits",
+    "scene_obstacles",
+    "scene_of_run",
+]  # fmt: skip

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from rfggd_cli.artifacts import read_csv
+from rfggd_cli.errors import ConfigError
 from rfggd_cli.plots.read import csv_column, flags
 from rfggd_cli.plots.scene import (
     draw_discs,
@@ -26,6 +27,7 @@ from rfggd_cli.plots.scene import (
     scene_figsize,
     scene_limits,
     scene_obstacles,
+    scene_of_run,
 )
 from rfggd_cli.plots.style import RC, run_title, save_blitted_gif  # (selects the backend)
 from rfggd_cli.rundir import TRAJECTORY
@@ -39,12 +41,10 @@ GIF_SCALE = 1.0  # of the scene figure's size
 
 def redraw_scene_animation(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     """``scene.gif`` of a run directory whose metrics carry a scene (else nothing)."""
-    info = metrics.get("info") if isinstance(metrics.get("info"), Mapping) else {}
-    scene = info.get("scene") if isinstance(info, Mapping) else None
-    trajectory = Path(run_dir) / TRAJECTORY
-    if not isinstance(scene, Mapping) or not trajectory.is_file():
+    scene = scene_of_run(run_dir, metrics)
+    if scene is None:
         return []
-    out = Path(run_dir) / SCENE_GIF
+    out, trajectory = Path(run_dir) / SCENE_GIF, Path(run_dir) / TRAJECTORY
     return [animate_scene(trajectory, out, scene, title=run_title(metrics) or None)]
 
 
@@ -60,13 +60,14 @@ def frame_rows(t: np.ndarray, ok: np.ndarray, frames: int = FRAMES) -> np.ndarra
 def animate_scene(
     trajectory_csv: Path, out: Path, scene: Mapping[str, Any], *, title: str | None = None
 ) -> Path:
-    """The animation of the module docstring; returns ``out``."""
+    """The animation of the module docstring; returns ``out`` (ConfigError for a trajectory
+    without a finite position: nothing to animate)."""
     table = read_csv(trajectory_csv)
     x, y = csv_column(table, scene["x"]), csv_column(table, scene["y"])
     t = csv_column(table, "t")
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(t)
     if not ok.any():
-        return out
+        raise ConfigError(f"{trajectory_csv}: no finite position ({scene['x']}, {scene['y']})")
     heading = scene.get("heading")
     psi = csv_column(table, heading) if heading and heading in table else None
     bad = np.flatnonzero(~flags(table, "feasible", default=True) & ok)

@@ -45,6 +45,7 @@ class Table:
     columns: list[str]
     rows: list[list[str]]
     total: int
+    problem: str = ""  # why the file could not be read as a table ("" when it could)
 
 
 @dataclass
@@ -61,9 +62,15 @@ class Page:
     tables: list[Table] = field(default_factory=list)
     config: str = ""
 
+    @property
+    def thumbnail(self) -> Figure | None:
+        """The first embedded figure (the index page shows it), or None."""
+        return next((figure for figure in self.figures if figure.data), None)
+
 
 def _text(value: Any) -> str:
-    """A metric value as text: numbers as Python writes them (shortest exact), lists joined."""
+    """A metric value as text: floats to 6 significant digits (metrics.json has them all),
+    lists and mappings joined."""
     if value is None:
         return "—"
     if isinstance(value, bool):
@@ -148,7 +155,9 @@ def _figures(directory: Path) -> list[Figure]:
         if not path.is_file() or path.name.startswith("."):
             continue
         vectors = tuple(
-            path.with_suffix(s).name for s in (".pdf", ".svg") if path.with_suffix(s).is_file()
+            path.with_suffix(s).name
+            for s in (".pdf", ".svg")
+            if path.suffix == ".png" and path.with_suffix(s).is_file()
         )
         size = path.stat().st_size
         data = (
@@ -171,7 +180,11 @@ def _tables(directory: Path) -> list[Table]:
     )  # fmt: skip
     out = []
     for path in paths:
-        table = read_csv(path)
+        try:
+            table = read_csv(path)
+        except ConfigError as exc:  # e.g. a file of the user's that is not rfggd's CSV
+            out.append(Table(path.name, [], [], 0, "; ".join(exc.problems)))
+            continue
         columns = list(table)
         total = len(table[columns[0]]) if columns else 0
         rows = [[table[c][i] for c in columns] for i in range(min(total, MAX_ROWS))]

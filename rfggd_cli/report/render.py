@@ -13,9 +13,9 @@ import jinja2
 from rfggd_cli.artifacts import write_text_atomic
 from rfggd_cli.errors import ConfigError
 from rfggd_cli.report.collect import Page
-from rfggd_cli.rundir import REPORT
+from rfggd_cli.rundir import REPORT, REPORT_GENERATOR, is_own_report
 
-GENERATOR = '<meta name="generator" content="rfggd report">'  # how rfggd knows its own pages
+GENERATOR = REPORT_GENERATOR  # how rfggd knows its own pages
 
 
 def _environment() -> jinja2.Environment:
@@ -32,30 +32,28 @@ def _environment() -> jinja2.Environment:
 def _check_ours(path: Path) -> None:
     """ConfigError unless ``path`` is free or a page rfggd wrote (its generator tag): a file of
     the user's is never replaced."""
-    if not path.exists():
-        return
-    try:
-        with path.open("rb") as handle:
-            head = handle.read(4096).decode("utf-8", errors="replace")
-    except OSError:
-        head = ""
-    if not path.is_file() or GENERATOR not in head:
+    if path.exists() and not is_own_report(path):
         raise ConfigError(
             f"{path}: not a report rfggd wrote, which it would write here; move it away or "
             "choose another --out"
         )
 
 
-def render_page(page: Page) -> str:
-    """The self-contained HTML of one directory's page."""
-    return _environment().get_template("page.html.j2").render(page=page, generator=GENERATOR)
+def render_page(page: Page, out: Path | None = None) -> str:
+    """The self-contained HTML of one directory's page, to be written at ``out`` (default
+    ``DIR/report.html``): its links to the directory's files are relative to it, quoted."""
+    out = Path(out) if out is not None else page.directory / REPORT
+    relative = Path(os.path.relpath(page.directory.resolve(), out.resolve().parent)).as_posix()
+    prefix = "./" if relative == "." else f"{relative}/"
+    template = _environment().get_template("page.html.j2")
+    return template.render(page=page, generator=GENERATOR, prefix=prefix)
 
 
 def write_page(page: Page, out: Path | None = None) -> Path:
     """Write the page of ``page.directory`` to ``out`` (default ``DIR/report.html``)."""
     out = Path(out) if out is not None else page.directory / REPORT
     _check_ours(out)
-    write_text_atomic(out, render_page(page))
+    write_text_atomic(out, render_page(page, out))
     return out
 
 

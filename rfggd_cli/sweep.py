@@ -99,6 +99,20 @@ def _check_resumable(out_dir: Path) -> None:
         )
 
 
+def _check_metrics(config: ExperimentConfig, scenario: Scenario) -> None:
+    """ConfigError where ``sweep.metrics`` asks what the scenario cannot give."""
+    asked = config.sweep.metrics if config.sweep is not None else None
+    if scenario.reward is None and "reward_sum" in (asked or ()):
+        raise ConfigError(
+            f"sweep.metrics: reward_sum needs a reward, and scenario {config.scenario} has none"
+        )
+    if not scenario.controller.barriers and "time_to_unsafety" in (asked or ()):
+        raise ConfigError(
+            "sweep.metrics: time_to_unsafety needs a barrier (h < 0 is unsafe), and the "
+            f"scenario {config.scenario} has none"
+        )
+
+
 def run_sweep(
     config: ExperimentConfig,
     *,
@@ -118,15 +132,7 @@ def run_sweep(
     require_cluster(scheduler, workers)
     start = time.perf_counter()
     scenario = build_scenario(config)
-    if scenario.reward is None and "reward_sum" in (config.sweep.metrics or ()):
-        raise ConfigError(
-            f"sweep.metrics: reward_sum needs a reward, and scenario {config.scenario} has none"
-        )
-    if not scenario.controller.barriers and "time_to_unsafety" in (config.sweep.metrics or ()):
-        raise ConfigError(
-            "sweep.metrics: time_to_unsafety needs a barrier (h < 0 is unsafe), and the "
-            f"scenario {config.scenario} has none"
-        )
+    _check_metrics(config, scenario)
     columns = heatmap_columns(config, scenario)
     out = None if out_dir is None else Path(out_dir)
     store = ChunkStore(

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from rfggd_cli.artifacts import read_csv
 from rfggd_cli.cli import app
 from rfggd_cli.closed_loop import rollout
 from rfggd_cli.config import load_config
@@ -77,13 +78,15 @@ def test_the_default_panels_are_the_informative_metrics(tmp_path: Path) -> None:
     path.write_text("a,b,time_to_infeasibility,feasible,reward_sum,status\n"
                     "1,1,30,true,-2.0,ok\n1,2,30,true,-1.5,ok\n2,1,30,true,-1.0,ok\n"
                     "2,2,30,true,-0.5,ok\n")  # fmt: skip
-    assert panel_metrics(path) == ["reward_sum"]  # T flat: the reward shows the difference
+    assert panel_metrics(read_csv(path)) == [
+        "reward_sum"
+    ]  # T flat: the reward shows the difference
     path.write_text(path.read_text().replace("2,2,30", "2,2,12"))
-    assert panel_metrics(path) == ["time_to_infeasibility", "reward_sum"]
-    assert panel_metrics(path, ["reward_sum"]) == ["reward_sum"]
+    assert panel_metrics(read_csv(path)) == ["time_to_infeasibility", "reward_sum"]
+    assert panel_metrics(read_csv(path), ["reward_sum"]) == ["reward_sum"]
     path.write_text(path.read_text().replace("-", "").replace("1.5", "2.0").replace(
         "1.0", "2.0").replace("0.5", "2.0").replace("2,2,12", "2,2,30"))  # fmt: skip
-    assert panel_metrics(path) == ["time_to_infeasibility"]  # nothing varies: T alone
+    assert panel_metrics(read_csv(path)) == ["time_to_infeasibility"]  # nothing varies: T alone
 
 
 @pytest.mark.parametrize(

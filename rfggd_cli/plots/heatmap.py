@@ -76,7 +76,13 @@ def heatmap_grid(
     are NaN. The row order of the file does not matter.
     """
     heatmap_csv = Path(heatmap_csv)
-    table = read_csv(heatmap_csv)
+    return grid_of(read_csv(heatmap_csv), heatmap_csv, column)
+
+
+def grid_of(
+    table: Mapping[str, Sequence[str]], heatmap_csv: Path, column: str = TTI
+) -> tuple[list[str], list[np.ndarray], np.ndarray]:
+    """:func:`heatmap_grid` of a table already read from ``heatmap_csv``."""
     require(table, (TTI, column), heatmap_csv)
     names = list(table)[: list(table).index(TTI)]
     if not names:
@@ -229,28 +235,34 @@ METRICS = {  # per-cell metric: (what it is, its colour bar's label, colour map)
 }  # fmt: skip
 
 
-def panel_metrics(heatmap_csv: Path, configured: Sequence[str] | None = None) -> list[str]:
-    """The metrics heatmap.png draws, one panel each: ``configured`` (``sweep.metrics``) where
-    the file has them; by default those of SWEEP_METRICS the file has that vary over the
-    cells (a flat time-to-infeasibility map beside a varying reward shows the reward), or the
-    time to infeasibility alone when none varies."""
-    table = read_csv(Path(heatmap_csv))
+def _varies(table: Mapping[str, Sequence[str]], metric: str) -> bool:
+    """Whether a metric's finite values differ between the cells."""
+    values = csv_column(table, metric)
+    finite = values[np.isfinite(values)]
+    return bool(finite.size and finite.min() != finite.max())
+
+
+def panel_metrics(
+    table: Mapping[str, Sequence[str]], configured: Sequence[str] | None = None
+) -> list[str]:
+    """The metrics heatmap.png draws from the heatmap.csv ``table``, one panel each:
+    ``configured`` (``sweep.metrics``) where the table has them; by default those of
+    SWEEP_METRICS the table has that vary over the cells (a flat time-to-infeasibility map
+    beside a varying reward shows the reward), or the time to infeasibility alone when none
+    varies."""
     present = [m for m in METRICS if m in table]
     if configured:
         return [m for m in configured if m in present] or [TTI]
-    varying = []
-    for metric in present:
-        values = csv_column(table, metric)
-        finite = values[np.isfinite(values)]
-        if finite.size and finite.min() != finite.max():
-            varying.append(metric)
-    return varying or [TTI]
+    return [m for m in present if _varies(table, m)] or [TTI]
 
 
-def _draw_panel(fig: Any, ax: Axes, heatmap_csv: Path, metric: str, max_steps: int | None) -> str:
-    """One metric's map (or line, for one axis) into ``ax``; returns the note naming the
-    fixed axes of a plane of a grid of more than two."""
-    names, axis_values, values = heatmap_grid(heatmap_csv, metric)
+def _draw_panel(
+    fig: Any, ax: Axes, grid: tuple[list[str], list[np.ndarray], np.ndarray], metric: str,
+    max_steps: int | None,
+) -> str:  # fmt: skip
+    """One metric's map (or line, for one axis; ``grid``: its :func:`grid_of`) into ``ax``;
+    returns the note naming the fixed axes of a plane of a grid of more than two."""
+    names, axis_values, values = grid
     if len(names) == 1:
         _draw_sweep_line(ax, names[0], axis_values[0], values, max_steps, metric)
         return ""
@@ -288,7 +300,9 @@ def plot_heatmap(
     out, heatmap_csv = Path(out), Path(heatmap_csv)
     metrics = list(metrics) or [TTI]
     n = len(metrics)
-    one_axis = len(heatmap_grid(heatmap_csv)[0]) == 1
+    table = read_csv(heatmap_csv)
+    grids = {metric: grid_of(table, heatmap_csv, metric) for metric in metrics}
+    one_axis = len(grids[metrics[0]][0]) == 1
     shape = (n, 1) if one_axis else (1, n)
     size = (
         (FIGSIZE[0], FIGSIZE[1] * n * 0.75) if one_axis and n > 1 else (FIGSIZE[0] * n, FIGSIZE[1])
@@ -296,7 +310,7 @@ def plot_heatmap(
     with png_figure(out, nrows=shape[0], ncols=shape[1], figsize=size) as (fig, axes):
         axes = np.atleast_1d(axes)
         for ax, metric in zip(axes, metrics, strict=True):
-            note = _draw_panel(fig, ax, heatmap_csv, metric, max_steps)
+            note = _draw_panel(fig, ax, grids[metric], metric, max_steps)
             if n == 1:
                 ax.set_title((title or "time to infeasibility") + note)
             else:
@@ -306,15 +320,13 @@ def plot_heatmap(
     return out
 
 
-def _flat_note(run_dir: Path, shown: Sequence[str]) -> str:
+def _flat_note(table: Mapping[str, Sequence[str]], shown: Sequence[str]) -> str:
     """The note " (T = 30 steps in every cell)" when the time to infeasibility is left out for
     being the same in every cell, else ""."""
-    if TTI in shown:
-        return ""
-    values = csv_column(read_csv(run_dir / HEATMAP), TTI)
+    values = csv_column(table, TTI)
     finite = values[np.isfinite(values)]
-    if not finite.size or finite.min() != finite.max():
-        return ""  # left out because sweep.metrics did not list it: nothing to say
+    if TTI in shown or not finite.size or _varies(table, TTI):
+        return ""  # shown, or left out because sweep.metrics did not list it: nothing to say
     return f" (T = {fmt(finite[0])} steps in every cell)"
 
 
@@ -324,9 +336,10 @@ def redraw_sweep(run_dir: Path, metrics: Mapping[str, Any]) -> list[Path]:
     max_steps = number(metrics.get("max_steps"), math.nan)
     sweep = read_config(run_dir).get("sweep")
     configured = sweep.get("metrics") if isinstance(sweep, dict) else None
-    shown = panel_metrics(run_dir / HEATMAP, configured if isinstance(configured, list) else None)
+    table = read_csv(run_dir / HEATMAP)
+    shown = panel_metrics(table, configured if isinstance(configured, list) else None)
     heading = METRICS[shown[0]][0] if len(shown) == 1 else "sweep"
-    heading = ", ".join(part for part in (heading, title) if part) + _flat_note(run_dir, shown)
+    heading = ", ".join(part for part in (heading, title) if part) + _flat_note(table, shown)
     return [
         plot_heatmap(
             run_dir / HEATMAP,

@@ -12,11 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from rfggd_cli.artifacts import read_csv
 from rfggd_cli.errors import ConfigError
-from rfggd_cli.rundir import CONFIG, FIGURE_FILES, METRICS, interruption
+from rfggd_cli.plots.read import read_config, read_metrics
+from rfggd_cli.rundir import CONFIG, FIGURE_FILES, interruption
 
 MAX_ROWS = 20  # rows of each CSV table shown on the page (the file has them all)
 MAX_LIST = 12  # a metric that is a list longer than this is left to metrics.json
@@ -96,31 +95,12 @@ def _shown(value: Any) -> bool:
     return False
 
 
-def _metrics(directory: Path) -> dict[str, Any]:
-    import json
-
-    path = directory / METRICS
+def _config_text(directory: Path) -> str:
+    """config.yaml as written ("" if it cannot be read)."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        return {}
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise ConfigError(f"{path}: not readable as JSON ({type(exc).__name__})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a JSON object")
-    return data
-
-
-def _config(directory: Path) -> tuple[str, dict[str, Any]]:
-    try:
-        text = (directory / CONFIG).read_text(encoding="utf-8")
+        return (directory / CONFIG).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
-        return "", {}
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError:
-        data = None
-    return text, data if isinstance(data, dict) else {}
+        return ""
 
 
 def _provenance(metrics: Mapping[str, Any], config: Mapping[str, Any]) -> list[tuple[str, str]]:
@@ -199,8 +179,8 @@ def collect(directory: Path) -> Page:
     if not directory.is_dir():
         raise ConfigError(f"{directory}: no such directory" if not directory.exists() else
                           f"{directory}: is not a directory")  # fmt: skip
-    metrics = _metrics(directory)
-    config_text, config = _config(directory)
+    metrics = read_metrics(directory)
+    config_text, config = _config_text(directory), read_config(directory)
     if not metrics and not (config and any(directory.glob("*.csv"))):
         raise ConfigError(f"{directory}: not a run, sweep or compare directory (no metrics.json)")
     kind = str(metrics.get("kind") or "run")
